@@ -302,7 +302,14 @@ def test_shield_objective_returns_an_admissible_policy_torque_unchanged() -> Non
     b = PIN.bias_forces(s.q, np.zeros(7)) - PIN.damping_forces(np.zeros(7))
     r = controller().solve(s.q, np.zeros(7), s.x_des, s.v_des, s.a_des, far, tau_policy=b)
     assert r.status == "optimal" and not r.active_constraints
-    np.testing.assert_allclose(r.tau_nm, b, atol=1e-3)  # shrunk by 1 / (1 + eps) only
+    # Shrunk by eps ||tau||^2 only: with the kinetic metric (tau - b)^T M^-1 (tau - b) +
+    # eps ||tau||^2 the optimum is q_ddot = -eps (I + eps M)^-1 b (1e-3 N m here).
+    M = PIN.mass_matrix(s.q)
+    expected = b - M @ np.linalg.solve(np.eye(7) + 1e-5 * M, 1e-5 * b)
+    np.testing.assert_allclose(r.tau_nm, expected, atol=1e-7)
+    torque = EnergyQP(PIN, EnergyQPParams(shield_metric="torque"))
+    r = torque.solve(s.q, np.zeros(7), s.x_des, s.v_des, s.a_des, far, tau_policy=b)
+    np.testing.assert_allclose(r.tau_nm, b / (1 + 1e-5), atol=1e-7)
 
 
 def test_shield_objective_corrects_a_policy_that_breaks_the_limits() -> None:

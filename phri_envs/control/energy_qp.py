@@ -87,6 +87,22 @@ Potential energy (16), our reading of the damaged formula
     skipped. E_p_limit = E_p_safe = E_c_safe by default (eq. 11: "the maximum value
     acceptable"); the paper's experiment used E_p_safe = 0 J on every axis.
 
+Shield objective (``tau_policy`` given)
+    The admissible torque closest to a policy's. "Closest" is measured, by default
+    (``shield_metric="kinetic"``), in the metric of the robot's inertia, Gauss's principle
+    of least constraint: min (tau - tau_policy)^T M^-1 (tau - tau_policy) =
+    (q_ddot - q_ddot_policy)^T M (q_ddot - q_ddot_policy), the least "acceleration energy"
+    taken from the policy's motion. A binding row a^T q_ddot <= h then corrects the motion
+    by delta q_ddot ~ M^-1 a, the dynamically consistent change (for (15): the
+    end effector's motion along n, and nothing else). The plain torque norm
+    (``shield_metric="torque"``, min ||tau - tau_policy||^2) corrects it by
+    delta q_ddot ~ M^-2 a instead, which puts the correction where the inertia is
+    smallest, on the wrist: measured on the "paper" scenario of LWR4Energy-v0 (oracle
+    distance, seed 0), the wrist joints reach their speed limits, the tool swings into the
+    person and 0.49 J are dissipated at impact (88 N), against 0.049 J (33 N) with the
+    kinetic metric and 1.33 J (265 N) without the constraints.
+    eps ||tau||^2 is added in either case.
+
 Infeasibility
     When the solver finds no solution (or the box of (14) is empty before any solve: the
     state is beyond the position or speed limits), the command brakes: the torque closest to
@@ -120,6 +136,9 @@ FloatArray = NDArray[np.float64]
 
 #: The LWR4 ``home`` keyframe of lwr4.xml (rad): the default posture of the null space.
 LWR4_HOME_Q_RAD: tuple[float, ...] = (0.0, -0.5, 0.0, 1.5, 0.0, -1.1, 0.0)
+
+#: Distances to the policy's torque the shield objective can minimise (module docstring).
+SHIELD_METRICS: tuple[str, ...] = ("kinetic", "torque")
 
 #: Result statuses.
 STATUS_OPTIMAL = "optimal"
@@ -186,6 +205,9 @@ class EnergyQPParams:
             energy reached at k+1 then meets the limit at the distance where it is reached.
             False: the printed f(d_k), which lets the energy at k+1 exceed the limit there
             by K v delta_t (3.5 % at d_safe in closed loop without friction).
+        shield_metric: the distance to the policy's torque that the shield objective
+            minimises: "kinetic", (tau - tau_p)^T M^-1 (tau - tau_p) (Gauss's principle,
+            default), or "torque", ||tau - tau_p||^2 (module docstring).
         eps: eps of eq. (17), on ||tau||^2 in N m ((m/s^2)^2 per (N m)^2). 1e-5: against
             the ~30 N m of gravity load it costs the task at most 1e-3 of X_ddot_c on random
             states (tests), a sub-millimetre steady error at K_p = 100 /s^2, and keeps the
@@ -230,6 +252,7 @@ class EnergyQPParams:
     bound_receding: bool = True
     predict_jdot_qdot: bool = True
     limit_at_next_distance: bool = True
+    shield_metric: str = "kinetic"
     eps: float = 1e-5
     task_kp_per_s2: float = 100.0
     task_kd_per_s: float = 20.0
@@ -271,6 +294,9 @@ class EnergyQPParams:
         ):
             raise ValueError(f"e_p_safe_j: must be >= 0 and finite or None, got "
                              f"{self.e_p_safe_j}")
+        if self.shield_metric not in SHIELD_METRICS:
+            raise ValueError(f"shield_metric: unknown {self.shield_metric!r}; valid choices: "
+                             f"{SHIELD_METRICS}")
         if self.solver not in qpsolvers.available_solvers:
             raise ValueError(f"solver: unknown {self.solver!r}; installed: "
                              f"{sorted(qpsolvers.available_solvers)}")
@@ -427,6 +453,35 @@ def kinetic_energy_toward(
     return 0.5 * m_eq * v * v
 
 
+#: Sensed distance below which the human counts as in contact (m): constraint (16) applies.
+#: An estimate: the sensing's resolution near the robot (its self filter pads the robot
+#: by 1 cm, ``phri_envs.metrics.distance``).
+CONTACT_DISTANCE_M = 0.02
+
+
+def sensed_human(
+    distance_m: float, direction: ArrayLike, contact_distance_m: float = CONTACT_DISTANCE_M
+) -> tuple[HumanSensing | None, ContactState | None]:
+    """The QP's view of a distance-sensing reading: the nearest human and the contact state.
+
+    Args:
+        distance_m: sensed distance from the end effector to the nearest human point (m;
+            negative readings, in penetration, count as 0).
+        direction: unit vector toward that point; a zero vector means nobody is sensed.
+        contact_distance_m: distance below which the human counts as in contact (16).
+
+    Returns:
+        (None, None) when nobody is sensed; else the :class:`HumanSensing` and, below
+        ``contact_distance_m``, a :class:`ContactState` (else None).
+    """
+    n = np.asarray(direction, dtype=float)
+    if not np.linalg.norm(n) > 0.5:
+        return None, None
+    d = float(distance_m)
+    human = HumanSensing(max(d, 0.0), n)
+    return human, (ContactState() if d < contact_distance_m else None)
+
+
 def kinetic_energy_limit_j(distance_m: float, params: EnergyQPParams | None = None) -> float:
     """E_c_limit of eqs. (9)-(10) at distance d (J).
 
@@ -547,8 +602,9 @@ class EnergyQP:
             human: the nearest human from the sensing pipeline; None: nobody sensed (no
                 constraint (15)).
             contact: a contact under way (constraint (16)); None or inactive: none.
-            tau_policy: when given, the objective is ||tau - tau_policy||^2 + eps ||tau||^2
-                instead of (17): the admissible torque closest to a policy's (the shield).
+            tau_policy: when given, the objective is the distance to tau_policy
+                (``shield_metric``) + eps ||tau||^2 instead of (17): the admissible torque
+                closest to a policy's (the shield).
 
         Returns:
             The command and its diagnostics. Never raises on an infeasible problem or a
@@ -602,6 +658,10 @@ class EnergyQP:
             )
             P = J.T @ J + p.eps * MM + wN
             c = M @ (p.eps * b) - J.T @ r - wN @ a_post
+        elif p.shield_metric == "kinetic":
+            # (M q_ddot + b - tau_p)^T M^-1 (...) = q_ddot^T M q_ddot + 2 q_ddot^T (b - tau_p).
+            P = M + p.eps * MM
+            c = b - tau_pol + p.eps * (M @ b)
         else:
             P = (1.0 + p.eps) * MM
             c = M @ ((1.0 + p.eps) * b - tau_pol)

@@ -90,26 +90,38 @@ class KR5PaperPolicy:
 
 
 class LWR4PaperPolicy:
-    """The energy paper's task QP (eqs. 12-14, 17) without the energy constraints.
+    """The energy paper's task QP (eqs. 12-14, 17), without or with the energy constraints.
 
     Tracks the env's A-B target (``task_target_m`` with its velocity and acceleration) with
-    the PD plus feed-forward of Sec. 3.1; the paper's first experiment. The same QP with
-    the constraints of eqs. (15)-(16) is ``phri_envs.shields.EnergyShield``.
+    the PD plus feed-forward of Sec. 3.1. Without the energy constraints (the default) it
+    is the paper's first experiment (Sec. 4.2, limits (13), (14) only) and the nominal
+    controller that ``phri_envs.shields.EnergyShield`` wraps. With
+    ``energy_constraints=True`` it is the paper's second experiment (Sec. 4.3) as printed:
+    the same task objective (17) under (15) and (16) as well, with the human distance and
+    direction from the observation (``human_distance_m``, ``human_direction``: the env's
+    sensing) and contact when that distance falls below ``contact_distance_m``.
 
     Args:
         dt_s: control period of the env (s): delta_t of eq. (15).
         action_low, action_high: the env's torque bounds.
-        params: QP parameters (``energy_constraints`` is forced off).
+        params: QP parameters (``energy_constraints`` and ``delta_t_s`` are set here).
+        energy_constraints: impose (15) and (16).
+        contact_distance_m: sensed distance counted as contact (constraint 16).
     """
 
     def __init__(self, dt_s: float, action_low: NDArray[Any], action_high: NDArray[Any],
-                 params: Any = None) -> None:
-        from phri_envs.control.energy_qp import EnergyQP, EnergyQPParams
+                 params: Any = None, energy_constraints: bool = False,
+                 contact_distance_m: float | None = None) -> None:
+        from phri_envs.control.energy_qp import CONTACT_DISTANCE_M, EnergyQP, EnergyQPParams
 
         base = params if params is not None else EnergyQPParams()
+        self.energy_constraints = bool(energy_constraints)
+        self.contact_distance_m = (CONTACT_DISTANCE_M if contact_distance_m is None
+                                   else float(contact_distance_m))
         self.qp = EnergyQP(
             RobotModel.for_robot("lwr4"),
-            dataclasses.replace(base, energy_constraints=False, delta_t_s=dt_s),
+            dataclasses.replace(base, energy_constraints=self.energy_constraints,
+                                delta_t_s=dt_s),
         )
         self.low = np.asarray(action_low, dtype=float)
         self.high = np.asarray(action_high, dtype=float)
@@ -120,12 +132,19 @@ class LWR4PaperPolicy:
         self.last_result = None
 
     def __call__(self, obs: Observation) -> NDArray[np.float32]:
+        from phri_envs.control.energy_qp import sensed_human
+
+        human = contact = None
+        if self.energy_constraints:
+            human, contact = sensed_human(float(obs["human_distance_m"][0]),
+                                          obs["human_direction"], self.contact_distance_m)
         result = self.qp.solve(
             np.asarray(obs["q_rad"], dtype=float),
             np.asarray(obs["q_dot_rad_s"], dtype=float),
             np.asarray(obs["task_target_m"], dtype=float),
             np.asarray(obs["task_target_vel_m_s"], dtype=float),
             np.asarray(obs["task_target_acc_m_s2"], dtype=float),
+            human=human, contact=contact,
         )
         self.last_result = result
         return np.clip(result.tau_nm, self.low, self.high).astype(np.float32)

@@ -1,12 +1,16 @@
 """EnergyShield: the LWR4 energy paper's constraints around any torque policy.
 
-Each step the shield solves the energy paper's QP with the policy's torque as the target,
-min ||tau - tau_policy||^2 (+ eps ||tau||^2), under the dynamics (13), the joint limits (14),
-the kinetic-energy limit toward the human (15) with the distance-dependent bound (9)-(10)
-and, in contact, the potential-energy limit (16) (``phri_envs.control.energy_qp``). The
-distance and direction to the human come from the observation (the env's sensing
-pipeline, or the oracle if the env was made so); contact is what the sensing says: a
-distance below ``contact_distance_m``. The shield never sees the simulator's ground truth.
+Each step the shield solves the energy paper's QP with the policy's torque as the target:
+the admissible torque closest to the policy's, by default in the metric of the robot's
+inertia, min (tau - tau_policy)^T M^-1 (tau - tau_policy) (Gauss's principle of least
+constraint; ``EnergyQPParams.shield_metric="torque"`` gives the plain
+min ||tau - tau_policy||^2, which corrects mostly the light wrist joints: see
+``phri_envs.control.energy_qp``), plus eps ||tau||^2, under the dynamics (13), the joint
+limits (14), the kinetic-energy limit toward the human (15) with the distance-dependent
+bound (9)-(10) and, in contact, the potential-energy limit (16). The distance and direction
+to the human come from the observation (the env's sensing pipeline, or the oracle if the
+env was made so); contact is what the sensing says: a distance below
+``contact_distance_m``. The shield never sees the simulator's ground truth.
 On an infeasible problem or a solver failure it brakes within the torque limits.
 
 Info keys added every step: ``shield_active`` (the torque was changed by more than
@@ -26,11 +30,15 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from phri_envs.control.energy_qp import ContactState, EnergyQP, EnergyQPParams, HumanSensing
+from phri_envs.control.energy_qp import (
+    CONTACT_DISTANCE_M,
+    EnergyQP,
+    EnergyQPParams,
+    sensed_human,
+)
 from phri_envs.robots.model import RobotModel
 
-#: Sensed distance below which the shield treats the human as in contact (m).
-CONTACT_DISTANCE_M = 0.02
+__all__ = ["CONTACT_DISTANCE_M", "EnergyShield"]
 
 
 class EnergyShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
@@ -76,13 +84,8 @@ class EnergyShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
         if tau_policy.shape != self.action_space.shape or not np.all(np.isfinite(tau_policy)):
             raise ValueError(f"EnergyShield action: expected {self.action_space.shape} finite "
                              f"values, got {action!r}")
-        distance = float(obs["human_distance_m"][0])
-        direction = np.asarray(obs["human_direction"], dtype=float)
-        human = None
-        if np.linalg.norm(direction) > 0.5:
-            human = HumanSensing(max(distance, 0.0), direction)
-        contact = ContactState() if human is not None and distance < self.contact_distance_m \
-            else None
+        human, contact = sensed_human(float(obs["human_distance_m"][0]),
+                                      obs["human_direction"], self.contact_distance_m)
         result = self.qp.solve(
             np.asarray(obs["q_rad"], dtype=float), np.asarray(obs["q_dot_rad_s"], dtype=float),
             np.asarray(obs["task_target_m"], dtype=float),
