@@ -11,8 +11,11 @@ unlabelled contact event: ``phri_envs.metrics.detection_scoring``) and reports t
 Info keys added every step: ``detection`` (the event detected this step: "none",
 "body_collision", "ee_collision", "intentional_contact", "collision_during_collaboration"),
 ``supervisor_mode`` (one of ``control.supervisor.MODES``), ``shield_active`` (the policy's
-command was replaced). On the episode's last step ``episode_metrics["detection"]`` holds per
-class true/false positives, false negatives and delays, and
+command was replaced), ``sensor_frame_held`` (a non-finite entry of the RSI signals, a lost
+or corrupt frame, was replaced by its last finite value before the supervisor saw it: a NaN
+in a recursive filter would stay there forever). On the episode's last step
+``episode_metrics["detection"]`` holds per class true/false positives, false negatives and
+delays, and
 ``episode_metrics["detection_window_s"]`` the matching window.
 """
 
@@ -32,6 +35,9 @@ from phri_envs.metrics.detection_scoring import (
     score_detections,
 )
 from phri_envs.robots.model import RobotModel
+
+#: The observation entries the supervisor reads.
+_SUPERVISOR_SIGNALS = ("q_rad", "motor_current_abs_a", "wrench_sensor")
 
 
 class DetectorShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
@@ -62,24 +68,43 @@ class DetectorShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._t_s = 0.0
         self._detections: list[Detection] = []
         self._contacts: list[GroundTruthContact] = []
+        self._last_finite: dict[str, np.ndarray] = {}
 
     def reset(self, **kwargs: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)
-        self.supervisor.reset(obs["q_rad"], obs["motor_current_abs_a"], obs["wrench_sensor"])
+        self._last_finite = {key: np.nan_to_num(np.asarray(obs[key], dtype=float), nan=0.0)
+                             for key in _SUPERVISOR_SIGNALS}
+        self.supervisor.reset(*self._finite_signals(obs)[0])
         self._obs = obs
         self._t_s = 0.0
         self._detections = []
         self._contacts = []
-        info.update(detection="none", supervisor_mode=self.supervisor.mode, shield_active=False)
+        info.update(detection="none", supervisor_mode=self.supervisor.mode, shield_active=False,
+                    sensor_frame_held=False)
         return obs, info
+
+    def _finite_signals(self, obs: dict[str, np.ndarray]) -> tuple[list[np.ndarray], bool]:
+        """The supervisor's inputs, each non-finite entry replaced by its last finite value;
+        and whether any was."""
+        held = False
+        values = []
+        for key in _SUPERVISOR_SIGNALS:
+            x = np.asarray(obs[key], dtype=float)
+            bad = ~np.isfinite(x)
+            if bad.any():
+                held = True
+                x = np.where(bad, self._last_finite[key], x)
+            self._last_finite[key] = x
+            values.append(x)
+        return values, held
 
     def step(self, action: np.ndarray) -> tuple[dict[str, np.ndarray], float, bool, bool,
                                                  dict[str, Any]]:
         if self._obs is None:
             raise RuntimeError("DetectorShield: call reset() before step()")
         obs = self._obs
-        out = self.supervisor.step(obs["q_rad"], obs["motor_current_abs_a"],
-                                   obs["wrench_sensor"], np.asarray(action, dtype=float))
+        signals, held = self._finite_signals(obs)
+        out = self.supervisor.step(*signals, np.asarray(action, dtype=float))
         if out.detection != "none":
             self._detections.append(Detection(self._t_s, out.detection))
         command = np.clip(out.command_rad_s, self.action_space.low, self.action_space.high)
@@ -96,7 +121,7 @@ class DetectorShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
             ))
         self._obs = obs
         info.update(detection=out.detection, supervisor_mode=out.mode,
-                    shield_active=out.overridden)
+                    shield_active=out.overridden, sensor_frame_held=held)
         if terminated or truncated:
             runner = getattr(self.env.unwrapped, "runner", None)
             labels = runner.labels() if runner is not None else []
