@@ -1,14 +1,18 @@
 # The whole set-up on a fresh machine is one of the two commands below (README.md):
-#   make demo   the main job (until phri-bench exists: both scenes, a few seconds each)
+#   make bench  the main job: phri-bench, the quick benchmark (< 3 min on 2 cores), results
+#               in out/bench (BENCH_ARGS="--full" or "--suite paper" to change it)
 #   make test   the test suite (what .ci/run calls)
-# Both create .venv and install everything on first use.
+# Both create .venv and install everything on first use. Also: make docs (the site, strict,
+# into out/site), make video (a GIF of the KR5 "paper" scenario), make demo.
 
 PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test lint install clean
+BENCH_ARGS ?=
+
+.PHONY: bench demo test lint docs video install clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -20,6 +24,9 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
+bench: $(STAMP)
+	MUJOCO_GL=egl $(VENV)/bin/phri-bench $(BENCH_ARGS)
+
 demo: $(STAMP)
 	MUJOCO_GL=egl $(PY) -m phri_envs.demo
 
@@ -29,6 +36,12 @@ test: $(STAMP)
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
+
+docs: $(STAMP)
+	$(PY) -m mkdocs build --strict --site-dir out/site
+
+video: $(STAMP)
+	MUJOCO_GL=egl $(PY) -m baselines.render_video
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache

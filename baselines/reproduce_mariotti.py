@@ -133,23 +133,45 @@ def plot(result: dict[str, Any], out: Path) -> list[Path]:
     return paths
 
 
-def event_table(result: dict[str, Any]) -> str:
-    """Markdown table: each scenario event, its contact onset, the detection it got."""
+def event_rows(result: dict[str, Any]) -> list[dict[str, Any]]:
+    """Each scenario event with a contact: its onset, the detection it got, the paper's time.
+
+    A detection belongs to the event when it comes between 50 ms before and 0.5 s after the
+    contact onset; ``paper_time_s`` is the paper's nearest event time within 1.5 s (None if
+    none).
+    """
     detections = [(r["t"], r["detection"]) for r in result["rows"] if r["detection"] != "none"]
-    lines = [
-        "| event | person | target | ground-truth class | contact onset (s) | "
-        "detection | at (s) | delay (ms) |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
+    rows = []
     for label in result["labels"]:
         if label.contact_start_s is None:
             continue
         onset = label.contact_start_s
         hit = next(((t, d) for t, d in detections if onset - 0.05 <= t <= onset + 0.5), None)
-        name, at = (hit[1], f"{hit[0]:.3f}") if hit else ("missed", "-")
-        delay = f"{1000 * (hit[0] - onset):.0f}" if hit else "-"
-        lines.append(f"| {label.kind} | {label.human} | {label.target} | {label.contact_class} "
-                     f"| {onset:.3f} | {name} | {at} | {delay} |")
+        paper = min(PAPER_TIMES_S.values(), key=lambda t: abs(t - onset))
+        rows.append({
+            "event": label.kind, "person": label.human, "target": label.target,
+            "ground_truth_class": label.contact_class, "contact_onset_s": onset,
+            "detection": hit[1] if hit else "missed",
+            "detected_at_s": hit[0] if hit else None,
+            "delay_ms": 1000 * (hit[0] - onset) if hit else None,
+            "paper_time_s": paper if abs(paper - onset) <= 1.5 else None,
+        })
+    return rows
+
+
+def event_table(result: dict[str, Any]) -> str:
+    """Markdown table: each scenario event, its contact onset, the detection it got."""
+    lines = [
+        "| event | person | target | ground-truth class | contact onset (s) | "
+        "detection | at (s) | delay (ms) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for row in event_rows(result):
+        at = "-" if row["detected_at_s"] is None else f"{row['detected_at_s']:.3f}"
+        delay = "-" if row["delay_ms"] is None else f"{row['delay_ms']:.0f}"
+        lines.append(f"| {row['event']} | {row['person']} | {row['target']} | "
+                     f"{row['ground_truth_class']} | {row['contact_onset_s']:.3f} | "
+                     f"{row['detection']} | {at} | {delay} |")
     scores = result["info"]["episode_metrics"]["detection"]
     lines += ["", "| class | TP | FP | FN |", "|---|---|---|---|"]
     for name, s in scores.items():

@@ -169,6 +169,35 @@ def _depth_timings(diagnostics: bool, repeats: int) -> list[tuple[str, float, fl
     return out
 
 
+def measure(steps: int = 400, block: int = 20, repeats: int = 100) -> list[dict[str, object]]:
+    """The module's two tables as rows (what ``main`` prints), for ``phri-bench``'s perf suite.
+
+    Contact-metrics rows: ``robot``, ``situation``, ``metrics``, ``force_n``,
+    ``physics_us``, ``metrics_us`` (medians over blocks), ``share``, ``share_best``.
+    Depth rows: ``case``, ``diagnostics``, ``median_ms``, ``best_ms``, ``status``.
+    """
+    rows: list[dict[str, object]] = []
+    for robot in ("kr5", "lwr4"):
+        for contact in (False, True):
+            for which in ("monitor", "safety_metrics"):
+                physics, metrics, force = _time_control_steps(robot, contact, which, steps,
+                                                              block)
+                shares = [m / p for m, p in zip(metrics, physics, strict=True)]
+                rows.append({
+                    "table": "contact_metrics", "robot": robot,
+                    "situation": "contact" if contact else "free", "metrics": which,
+                    "force_n": force, "physics_us": 1e6 * statistics.median(physics),
+                    "metrics_us": 1e6 * statistics.median(metrics),
+                    "share": statistics.median(shares), "share_best": min(shares),
+                })
+    for diagnostics in (True, False):
+        for label, median_ms, best_ms, status, _ in _depth_timings(diagnostics, repeats):
+            rows.append({"table": "depth_pipeline", "case": label,
+                         "diagnostics": diagnostics, "median_ms": median_ms,
+                         "best_ms": best_ms, "status": status})
+    return rows
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     parser.add_argument("--steps", type=int, default=400, help="control steps per case")

@@ -17,6 +17,8 @@ top. The order of events in a step, in one place:
 
 from __future__ import annotations
 
+import os
+import sys
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -37,12 +39,19 @@ class PhriEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         control_dt_s: control period (s); a positive multiple of the 1 ms physics step.
         scenario: a name of ``phri_envs.humans.SCENARIOS`` or a ``Scenario``; ``None`` for
             no scenario (humans idle out of reach, episodes end by a TimeLimit only).
-        render_mode: ``None`` or ``"rgb_array"`` (offscreen, works headless with
-            ``MUJOCO_GL=egl``).
-        width, height: rendered image size in pixels.
+        render_mode: ``None``, ``"rgb_array"`` (offscreen, works headless with
+            ``MUJOCO_GL=egl``) or ``"human"`` (MuJoCo's passive viewer, synced after every
+            step; needs a display, else ``render``/``step`` raise a RuntimeError saying so).
+        width, height: rendered image size in pixels (``rgb_array``).
+
+    Rendering attributes (may be changed between steps): ``render_camera`` (a camera name,
+    id, ``mujoco.MjvCamera``, or -1 for the free camera) and ``render_scene_option`` (a
+    ``mujoco.MjvOption``: e.g. ``flags[mujoco.mjtVisFlag.mjVIS_CONTACTFORCE] = True`` shows
+    contact forces), used in ``rgb_array`` mode and copied into the viewer in ``human`` mode.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 30}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"],
+                                          "render_fps": 30}
 
     def __init__(
         self,
@@ -79,6 +88,9 @@ class PhriEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.render_mode = render_mode
         self._width, self._height = width, height
         self._renderer: mujoco.Renderer | None = None
+        self._viewer: Any = None
+        self.render_camera: int | str | mujoco.MjvCamera = -1
+        self.render_scene_option = mujoco.MjvOption()
 
     # -- the step's common part -----------------------------------------------------------
 
@@ -120,6 +132,8 @@ class PhriEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
                                           last_step=truncated))
         info["sim_unstable"] = trouble is not None
         info["sim_unstable_reason"] = trouble or ""
+        if self.render_mode == "human":
+            self.render()
         return truncated
 
     def physics_trouble(self) -> str | None:
@@ -152,16 +166,91 @@ class PhriEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         return self.frame_skip * self.world.timestep_s
 
     def render(self) -> np.ndarray | None:  # type: ignore[override]
-        """An RGB image (height, width, 3) of the scene in ``rgb_array`` mode, else None."""
+        """``rgb_array``: an RGB image (height, width, 3) of the scene. ``human``: sync the
+        viewer (opened on first use) with the simulation and return None. Else None.
+
+        Raises:
+            RuntimeError: ``human`` mode without a display, or the viewer failed to open.
+        """
+        if self.render_mode == "human":
+            self._sync_viewer()
+            return None
         if self.render_mode != "rgb_array":
             return None
         if self._renderer is None:
             self._renderer = mujoco.Renderer(self.model, self._height, self._width)
-        self._renderer.update_scene(self.data)
+        self._renderer.update_scene(self.data, camera=self.render_camera,
+                                    scene_option=self.render_scene_option)
         return self._renderer.render()
 
+    def _sync_viewer(self) -> None:
+        """Open MuJoCo's passive viewer on first use, then push the current state to it."""
+        if self._viewer is None:
+            self._viewer = open_passive_viewer(self.model, self.data)
+        if not self._viewer.is_running():
+            return  # the user closed the window: keep simulating without it
+        with self._viewer.lock():
+            self._viewer.opt.flags[:] = self.render_scene_option.flags
+        self._viewer.sync()
+
     def close(self) -> None:
-        """Release the renderer."""
+        """Release the renderer and close the viewer."""
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
+
+
+def display_available() -> bool:
+    """Whether a window can open: always on Windows and macOS, else X11 or Wayland is set."""
+    if sys.platform in ("win32", "darwin"):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def open_passive_viewer(model: mujoco.MjModel, data: mujoco.MjData) -> Any:
+    """``mujoco.viewer.launch_passive(model, data)``, with a clear error where it cannot open.
+
+    Raises:
+        RuntimeError: no display (headless machine: use ``render_mode="rgb_array"`` with
+            ``MUJOCO_GL=egl``), or the viewer failed to start (on macOS it needs
+            ``mjpython``).
+    """
+    if not display_available():
+        raise RuntimeError(
+            "render_mode='human' needs a display (neither DISPLAY nor WAYLAND_DISPLAY is "
+            "set); on a headless machine use render_mode='rgb_array' with MUJOCO_GL=egl"
+        )
+    try:
+        import mujoco.viewer
+
+        return mujoco.viewer.launch_passive(model, data, show_left_ui=False,
+                                            show_right_ui=False)
+    except Exception as error:  # GLFW, mjpython on macOS, ...
+        raise RuntimeError(f"render_mode='human': MuJoCo's viewer did not open: {error}"
+                           ) from error
+
+
+def check_action(env: gym.Env, action: Any) -> np.ndarray:
+    """``action`` as float64 of the shape of ``env.action_space``, or a ValueError naming the
+    env (its id) and what is wrong: a non-numeric or complex dtype, the shape, or the
+    non-finite entries (indices and values). Range is not checked: the robots clip."""
+    name = env.spec.id if env.spec is not None else type(env).__name__
+    shape = env.action_space.shape
+    try:
+        a = np.asarray(action)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"{name} action: not an array of shape {shape}: {error}") from None
+    if a.dtype.kind not in "fiu":
+        raise ValueError(f"{name} action: dtype {a.dtype} is not real numbers; expected "
+                         f"{shape} floats")
+    if a.shape != shape:
+        raise ValueError(f"{name} action: shape {a.shape}, expected {shape}")
+    a = a.astype(np.float64)
+    bad = np.flatnonzero(~np.isfinite(a))
+    if bad.size:
+        raise ValueError(f"{name} action: non-finite entries at {bad.tolist()}: "
+                         f"{a.ravel()[bad].tolist()}")
+    return a
