@@ -17,6 +17,7 @@ top. The order of events in a step, in one place:
 
 from __future__ import annotations
 
+import copy
 import os
 import sys
 from typing import Any, ClassVar
@@ -77,8 +78,11 @@ class PhriEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             )
         self.frame_skip = frame_skip
         if scenario is not None:
-            # Validate the name now (fail at make); random scenarios are drawn per reset.
-            make_scenario(scenario, robot, np.random.default_rng(0))
+            # Validate the name and the events against this model now (fail at make: an
+            # unknown target or person); random scenarios are drawn per reset.
+            probe = ScenarioRunner(make_scenario(scenario, robot, np.random.default_rng(0)))
+            probe.reset(self.world.model, self.world.data, np.random.default_rng(0))
+            self.world.reset()
         self.scenario_spec = scenario
         self.scenario: Scenario | None = None
         self.runner: ScenarioRunner | None = None
@@ -149,6 +153,27 @@ class PhriEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         if not (np.all(np.isfinite(self.data.qpos)) and np.all(np.isfinite(self.data.qvel))):
             return "non-finite state"
         return None
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Picklable state (``pickle``, ``AsyncVectorEnv``): the renderer and the viewer are
+        dropped (reopened on demand); MuJoCo's visual structs, which do not pickle, travel as
+        their fields. ``MjModel`` and ``MjData`` pickle themselves."""
+        state = self.__dict__.copy()
+        for key in ("_renderer", "_viewer"):
+            if key in state:
+                state[key] = None
+        for key, value in state.items():
+            if isinstance(value, mujoco.MjvOption | mujoco.MjvCamera):
+                fields = {n: copy.deepcopy(getattr(value, n)) for n in dir(value)
+                          if not n.startswith("_")}
+                state[key] = _VisualStruct(type(value).__name__, fields)
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        for key, value in state.items():
+            if isinstance(value, _VisualStruct):
+                state[key] = value.rebuild()
+        self.__dict__.update(state)
 
     @property
     def model(self) -> mujoco.MjModel:
@@ -231,6 +256,22 @@ def open_passive_viewer(model: mujoco.MjModel, data: mujoco.MjData) -> Any:
     except Exception as error:  # GLFW, mjpython on macOS, ...
         raise RuntimeError(f"render_mode='human': MuJoCo's viewer did not open: {error}"
                            ) from error
+
+
+class _VisualStruct:
+    """A pickled ``mujoco.MjvOption`` or ``mujoco.MjvCamera``: its type name and fields."""
+
+    def __init__(self, kind: str, fields: dict[str, Any]) -> None:
+        self.kind, self.fields = kind, fields
+
+    def rebuild(self) -> Any:
+        struct = getattr(mujoco, self.kind)()
+        for name, value in self.fields.items():
+            if isinstance(value, np.ndarray):
+                getattr(struct, name)[...] = value
+            else:
+                setattr(struct, name, value)
+        return struct
 
 
 def check_action(env: gym.Env, action: Any) -> np.ndarray:

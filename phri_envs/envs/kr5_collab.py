@@ -84,7 +84,7 @@ import numpy as np
 from gymnasium import spaces
 
 from phri_envs.control.trajectories import RestToRestPath
-from phri_envs.envs.base import PhriEnv
+from phri_envs.envs.base import PhriEnv, check_action
 from phri_envs.humans.scenario import Scenario
 from phri_envs.robots.kr5 import RSI_CYCLE_S, KR5Interface, KR5InterfaceParams
 
@@ -120,6 +120,9 @@ class KR5CollabEnv(PhriEnv):
         self.task_time_s = 0.0
         self._clock_rate = 1.0
         params = interface if interface is not None else KR5InterfaceParams()
+        if not isinstance(params, KR5InterfaceParams):
+            raise ValueError(f"interface: expected KR5InterfaceParams or None, "
+                             f"got {type(params).__name__}")
         self.robot = KR5Interface(self.world, dataclasses.replace(params, cycle_s=self.dt))
         v_max = self.robot.speed_limits_rad_s.astype(np.float32)
         self.action_space = spaces.Box(-v_max, v_max, dtype=np.float32)
@@ -149,10 +152,7 @@ class KR5CollabEnv(PhriEnv):
     def step(
         self, action: np.ndarray
     ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
-        try:
-            report = self.robot.send(action)
-        except ValueError as error:
-            raise ValueError(f"KR5Collab action: {error}") from None
+        report = self.robot.send(check_action(self, action))
         self._simulate()
         self.robot.read()
         error_m = float(np.linalg.norm(self.data.site("flange").xpos - self._target))

@@ -78,7 +78,7 @@ import numpy as np
 from gymnasium import spaces
 
 from phri_envs.control.trajectories import RestToRestPath
-from phri_envs.envs.base import PhriEnv
+from phri_envs.envs.base import PhriEnv, check_action
 from phri_envs.humans.scenario import Scenario
 from phri_envs.metrics.distance import DepthSensingPipeline, NearestDistance
 from phri_envs.robots.lwr4 import FRI_CYCLE_S, LWR4Interface, LWR4InterfaceParams
@@ -130,6 +130,9 @@ class LWR4EnergyEnv(PhriEnv):
         self._target_vel = np.zeros(3)
         self._target_acc = np.zeros(3)
         params = interface if interface is not None else LWR4InterfaceParams()
+        if not isinstance(params, LWR4InterfaceParams):
+            raise ValueError(f"interface: expected LWR4InterfaceParams or None, "
+                             f"got {type(params).__name__}")
         self.robot = LWR4Interface(self.world, dataclasses.replace(params, cycle_s=self.dt))
         tau_max = self.robot.torque_limits_nm.astype(np.float32)
         self.action_space = spaces.Box(-tau_max, tau_max, dtype=np.float32)
@@ -164,10 +167,7 @@ class LWR4EnergyEnv(PhriEnv):
     def step(
         self, action: np.ndarray
     ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
-        try:
-            report = self.robot.send(action)
-        except ValueError as error:
-            raise ValueError(f"LWR4Energy action: {error}") from None
+        report = self.robot.send(check_action(self, action))
         self._simulate()
         readings = self.robot.read()
         tracking = -float(np.linalg.norm(readings.flange_pos_m - self._target))
