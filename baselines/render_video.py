@@ -116,10 +116,12 @@ def record(start_s: float, duration_s: float, fps: float, width: int, height: in
             obs, _, terminated, truncated, info = env.step(policy(obs))
             t_s = float(env.unwrapped.data.time)
             overlay.update(t_s, info)
+            if t_s >= start_s + duration_s - 1e-9:
+                break
             if t_s >= next_frame_s:
                 frames.append(annotate(env.render(), overlay.lines(t_s, info)))
                 next_frame_s += 1.0 / fps
-            if terminated or truncated or t_s >= start_s + duration_s:
+            if terminated or truncated:
                 break
     finally:
         env.close()
