@@ -41,15 +41,13 @@ def run_paper(shielded: bool) -> dict:
 def test_shield_lowers_the_energy_dissipated_at_impact() -> None:
     """The paper scenario (a person blocks the middle of the A-B path), oracle distance:
     without the energy constraints the robot strikes the person (measured: 2.8 J kinetic
-    energy toward them, 1.3 J dissipated, 265 N); with them far less (0.49 J, 88 N). The
-    paper: 2.8 J, 2 J, and 0.02 J with the constraints. With the depth pipeline the shield
-    does not help (2.1 J): the hand enters the path faster than the 30 Hz, 67 ms-latency
-    sensing reports it (an open item of the energy issue)."""
+    energy toward them, 1.33 J dissipated, 265 N); with them 0.06 J and 48 N. The paper:
+    2.8 J, 2 J, and 0.02 J with the constraints. Issue 6: at least ten times less."""
     free = run_paper(shielded=False)
     shielded = run_paper(shielded=True)
-    assert free["n_contact_events"] >= 1 and free["peak_dissipated_energy_j"] > 0.05
-    assert shielded["peak_dissipated_energy_j"] < 0.5 * free["peak_dissipated_energy_j"]
-    assert shielded["peak_impact_force_n"] < free["peak_impact_force_n"]
+    assert free["n_contact_events"] >= 1 and free["peak_dissipated_energy_j"] > 0.5
+    assert shielded["peak_dissipated_energy_j"] <= 0.1 * free["peak_dissipated_energy_j"]
+    assert shielded["peak_impact_force_n"] < 0.5 * free["peak_impact_force_n"]
 
 
 def test_shielded_env_passes_the_checkers() -> None:

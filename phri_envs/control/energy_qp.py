@@ -58,6 +58,24 @@ Kinetic energy (15)
     move along n at all), v = 0 identically and the rows are dropped. The rows of (15) and
     (16) are scaled to unit norm: ProxQP otherwise declared feasible problems infeasible.
 
+The point C of eqs. (2), (7)
+    The paper's C is "the closest point [of] the robot segment" to the obstacle, and the
+    projection is "along the distance vector towards" it. When the sensing reports the
+    nearest human point P (``HumanSensing.point_m``), C is the point of the end effector's
+    surface nearest P, modelled as the segment ``energy_segment`` (the LWR4 tool's axis,
+    flange to tool tip, 0.1 m) with radius ``energy_segment_radius_m``, and n = (P - C) /
+    |P - C|; J_C and J_dot_C q_dot are those of that body point. Otherwise C is the origin
+    of ``energy_frame`` (the flange) and n the sensed direction. The flange alone misjudges
+    the tool near a person: its far end moves at v_flange + w x r, and seen from the flange
+    a hand beside the tool lies tens of degrees off the tool's distance vector. Measured with
+    EnergyShield around the paper policy (seed 0), largest energy dissipated at an impact,
+    flange -> C: "paper" scenario with depth sensing 1.61 J -> 0.61 J; with the oracle
+    0.049 J -> 0.060 J (no gain: both far below the 1.33 J without constraints); the
+    ``suite_energy`` approach of seed 2, 0.41 J -> 0.26 J. What C cannot fix: the nearest
+    human point can jump from one limb to another while the tool moves fast tangentially
+    (only the speed toward the current nearest point is bounded), and other links than the
+    end effector are not constrained (nor are they in the paper).
+
 Limit (9)-(10) outside [d_safe, d_max]
     Below d_safe the limit is held at E_c_safe: f(d) < 0 there would make it negative (and
     the constraint infeasible) at d < d_safe - E_c_safe / K = 0.25 m, whereas the paper's
@@ -98,9 +116,9 @@ Shield objective (``tau_policy`` given)
     (``shield_metric="torque"``, min ||tau - tau_policy||^2) corrects it by
     delta q_ddot ~ M^-2 a instead, which puts the correction where the inertia is
     smallest, on the wrist: measured on the "paper" scenario of LWR4Energy-v0 (oracle
-    distance, seed 0), the wrist joints reach their speed limits, the tool swings into the
-    person and 0.49 J are dissipated at impact (88 N), against 0.049 J (33 N) with the
-    kinetic metric and 1.33 J (265 N) without the constraints.
+    distance, seed 0, C at the flange), the wrist joints reach their speed limits, the
+    tool swings into the person and 0.49 J are dissipated at impact (88 N), against
+    0.049 J (33 N) with the kinetic metric and 1.33 J (265 N) without the constraints.
     eps ||tau||^2 is added in either case.
 
 Infeasibility
@@ -226,6 +244,13 @@ class EnergyQPParams:
         brake_time_s: time constant of the braking fallback, q_ddot = -q_dot / T; default
             the horizon dt = 5 delta_t = 75 ms of (14).
         task_frame: frame whose position is the task of (12) and the contact point of (16).
+        energy_segment: two frames of the energy frame's body spanning the end effector's
+            axis (default the LWR4's tool, flange to ``tool_tip``): when the sensing gives
+            the nearest human point (``HumanSensing.point_m``), C of eq. (2) is the point
+            of this segment's surface nearest it (module docstring); None: always the
+            energy frame's origin.
+        energy_segment_radius_m: radius of the end effector about that axis (m): the
+            LWR4 tool cylinder's 0.025 m (lwr4.xml).
         energy_frame: frame whose velocity toward the human enters (7) and (15) (the point
             from which the sensing pipeline measures the distance).
         model_joint_damping: include the model's viscous joint damping D q_dot in b (the
@@ -264,6 +289,8 @@ class EnergyQPParams:
     brake_time_s: float = 0.075
     task_frame: str = "flange"
     energy_frame: str = "flange"
+    energy_segment: tuple[str, str] | None = ("flange", "tool_tip")
+    energy_segment_radius_m: float = 0.025
     model_joint_damping: bool = True
     speed_limits_rad_s: tuple[float, ...] | None = None
     torque_limits_nm: tuple[float, ...] | None = None
@@ -279,7 +306,7 @@ class EnergyQPParams:
                 raise ValueError(f"{name}: must be positive and finite, got {value!r}")
         non_negative = ("k_j_per_m", "d_safe_m", "task_kp_per_s2", "task_kd_per_s",
                         "posture_weight", "posture_damping_m", "posture_kp_per_s2",
-                        "posture_kd_per_s")
+                        "posture_kd_per_s", "energy_segment_radius_m")
         for name in non_negative:
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
@@ -328,10 +355,15 @@ class HumanSensing:
             ``math.inf`` when nobody is in view.
         direction: n, unit vector from the end effector toward that point, world frame
             (normalised here; any non-zero length is accepted).
+        point_m: that nearest human point itself (world, m), when the pipeline reports
+            it. Then C of eq. (2) is the end-effector point nearest it (on
+            ``EnergyQPParams.energy_segment``) and n runs from C to it, instead of the
+            energy frame's origin and ``direction`` (module docstring).
     """
 
     distance_m: float
     direction: FloatArray
+    point_m: FloatArray | None = None
 
     def __post_init__(self) -> None:
         d = _scalar("human.distance_m", self.distance_m)
@@ -343,6 +375,8 @@ class HumanSensing:
             raise ValueError(f"human.direction: must be a non-zero vector, got {n}")
         object.__setattr__(self, "distance_m", d)
         object.__setattr__(self, "direction", n / norm)
+        if self.point_m is not None:
+            object.__setattr__(self, "point_m", _finite_vector("human.point_m", self.point_m, 3))
 
 
 @dataclass(frozen=True, eq=False)
@@ -460,7 +494,8 @@ CONTACT_DISTANCE_M = 0.02
 
 
 def sensed_human(
-    distance_m: float, direction: ArrayLike, contact_distance_m: float = CONTACT_DISTANCE_M
+    distance_m: float, direction: ArrayLike, contact_distance_m: float = CONTACT_DISTANCE_M,
+    point_m: ArrayLike | None = None,
 ) -> tuple[HumanSensing | None, ContactState | None]:
     """The QP's view of a distance-sensing reading: the nearest human and the contact state.
 
@@ -469,6 +504,7 @@ def sensed_human(
             negative readings, in penetration, count as 0).
         direction: unit vector toward that point; a zero vector means nobody is sensed.
         contact_distance_m: distance below which the human counts as in contact (16).
+        point_m: the sensed nearest human point (world, m), if the pipeline reports it.
 
     Returns:
         (None, None) when nobody is sensed; else the :class:`HumanSensing` and, below
@@ -478,7 +514,7 @@ def sensed_human(
     if not np.linalg.norm(n) > 0.5:
         return None, None
     d = float(distance_m)
-    human = HumanSensing(max(d, 0.0), n)
+    human = HumanSensing(max(d, 0.0), n, None if point_m is None else np.asarray(point_m))
     return human, (ContactState() if d < contact_distance_m else None)
 
 
@@ -536,8 +572,13 @@ class EnergyQP:
         self.params = p = params if params is not None else EnergyQPParams()
         n = robot_model.nq
         self.n_joints = n
-        for name in ("task_frame", "energy_frame"):
-            frame = getattr(p, name)
+        frames = [("task_frame", p.task_frame), ("energy_frame", p.energy_frame)]
+        if p.energy_segment is not None:
+            if len(p.energy_segment) != 2:
+                raise ValueError(f"energy_segment: expected two frame names or None, got "
+                                 f"{p.energy_segment!r}")
+            frames += [("energy_segment", f) for f in p.energy_segment]
+        for name, frame in frames:
             if not robot_model.model.existFrame(frame):
                 raise ValueError(f"{name}: unknown frame {frame!r} of the robot model")
         self.q_min_rad = robot_model.lower_limits_rad
@@ -566,6 +607,15 @@ class EnergyQP:
         self._pin_data = robot_model.data
         self._task_fid = int(robot_model.model.getFrameId(p.task_frame))
         self._energy_fid = int(robot_model.model.getFrameId(p.energy_frame))
+        self._segment_fids: tuple[int, int] | None = None
+        if p.energy_segment is not None:
+            a, b = (int(robot_model.model.getFrameId(f)) for f in p.energy_segment)
+            frames_of = robot_model.model.frames
+            if not frames_of[a].parentJoint == frames_of[b].parentJoint == \
+                    frames_of[self._energy_fid].parentJoint:
+                raise ValueError("energy_segment: both frames must move with energy_frame "
+                                 f"{p.energy_frame!r}, got {p.energy_segment!r}")
+            self._segment_fids = (a, b)
         self._zeros = np.zeros(n)
         self._lower = np.tril_indices(n, -1)
         self._identity = np.eye(n)
@@ -688,7 +738,8 @@ class EnergyQP:
         J_c: FloatArray | None = None
         if human is not None:
             e_limit = kinetic_energy_limit_j(human.distance_m, p)
-            J_c = human.direction @ J_e
+            direction, J_e, jdot_qdot_e = self._energy_point(human, q_dot, J_e, jdot_qdot_e)
+            J_c = direction @ J_e
             inv_m = float(J_c @ Minv @ J_c)
             if inv_m > 1e-12:
                 m_eq = 1.0 / inv_m
@@ -697,7 +748,7 @@ class EnergyQP:
                 # v_{k+1} = v_free + delta_t J_c q_ddot (module docstring).
                 v_free = v_now
                 if p.predict_jdot_qdot:
-                    v_free += p.delta_t_s * float(human.direction @ jdot_qdot_e)
+                    v_free += p.delta_t_s * float(direction @ jdot_qdot_e)
                 if p.energy_constraints and math.isfinite(e_limit):
                     e_bound = e_limit
                     if p.limit_at_next_distance:
@@ -823,6 +874,41 @@ class EnergyQP:
         b = pin.nonLinearEffects(m, d, q, q_dot) + self.damping * q_dot
         return x, J, jdot_qdot, M, Minv, b, J_e, jdot_qdot_e
 
+    def _energy_point(
+        self, human: HumanSensing, q_dot: FloatArray, J_e: FloatArray, jdot_qdot_e: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """n, J_C and J_dot_C q_dot of eq. (2) at C, after :meth:`_terms` at this state.
+
+        Without a sensed point (or an energy segment): the energy frame and the sensed
+        direction. With one, P: C is the point of the segment's surface nearest P, n = (P -
+        C) / |P - C|, and, for the body point C (r = C - p_e from the energy frame),
+        v_C = v_e + w x r: J_C = J_v - [r]x J_w and J_dot_C q_dot = a_e + alpha x r +
+        w x (w x r), from the same forward pass.
+        """
+        if human.point_m is None or self._segment_fids is None:
+            return human.direction, J_e, jdot_qdot_e
+        m, d = self._pin_model, self._pin_data
+        a_fid, b_fid = self._segment_fids
+        a = pin.updateFramePlacement(m, d, a_fid).translation
+        b = pin.updateFramePlacement(m, d, b_fid).translation
+        axis_point = _nearest_on_segment(a, b, human.point_m)
+        offset = human.point_m - axis_point
+        gap = float(np.linalg.norm(offset))
+        if gap < 1e-9:  # P on the axis: keep the sensed direction
+            return human.direction, J_e, jdot_qdot_e
+        n = offset / gap
+        point = axis_point + min(self.params.energy_segment_radius_m, gap) * n
+        fid = self._energy_fid
+        r = point - d.oMf[fid].translation
+        J6 = pin.getFrameJacobian(m, d, fid, _LWA)
+        J_w = J6[3:]
+        acc = pin.getFrameClassicalAcceleration(m, d, fid, _LWA)
+        w = J_w @ q_dot
+        J_point = J6[:3] + np.cross(J_w.T, r).T
+        a_point = (np.asarray(acc.linear) + np.cross(acc.angular, r)
+                   + np.cross(w, np.cross(w, r)))
+        return n, J_point, a_point
+
     def _solve_qp(
         self, P: FloatArray, c: FloatArray, C: FloatArray, d: FloatArray, m_g: int,
         lb: FloatArray, ub: FloatArray,
@@ -931,6 +1017,16 @@ def _inverse_3x3(A: FloatArray) -> FloatArray:
         [[co_a, co_b, co_c], [co_b, a * i - c * c, b * c - a * f], [co_c, b * c - a * f,
                                                                      a * e - b * b]]
     ) / det
+
+
+def _nearest_on_segment(a: FloatArray, b: FloatArray, point: FloatArray) -> FloatArray:
+    """The point of segment [a, b] nearest ``point``."""
+    ab = b - a
+    length2 = float(ab @ ab)
+    if length2 < 1e-18:
+        return np.array(a)
+    s = min(max(float((point - a) @ ab) / length2, 0.0), 1.0)
+    return a + s * ab
 
 
 def _scalar(name: str, value: Any) -> float:

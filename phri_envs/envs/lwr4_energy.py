@@ -25,7 +25,8 @@ controller commands full torques (the energy paper's QP uses the full model b(q,
   acceleration (the feed-forward of the energy paper's task, Sec. 3.1).
 - ``human_distance_m`` (1,): distance from the end effector to the nearest human point (m),
   from the sensing pipeline (30 Hz, latency, noise; 7 m when nobody is seen), or the ground
-  truth from the end effector's geoms with ``distance_sensing="oracle"``.
+  truth from the end effector's geoms (the tool's, those the pipeline measures from) with
+  ``distance_sensing="oracle"``.
 - ``human_direction`` (3,): unit vector from the flange toward that nearest human point
   (zeros when nobody is seen).
 
@@ -45,6 +46,10 @@ after a gentle lead-in from the flange at ``home`` to A.
 - ``speed_limit_exceeded`` (bool): a joint moves faster than the LWR4's speed limit.
 - ``distance_sensing_status``: the pipeline's status ("ok", "partially_occluded",
   "no_human_points", "no_measurement_yet"; "oracle" in oracle mode).
+- ``sensed_human_point_m`` (3 floats or None, also in ``reset``'s info): the nearest human point
+  behind ``human_distance_m`` (world, m; None when nobody is sensed): what the sensing
+  pipeline (or the oracle) computed, not ground truth in depth mode. ``EnergyShield``
+  takes its point C of the energy paper's eq. (2) from it.
 - the ground-truth safety keys of DESIGN.md, ``contact_events_started`` and, on the last
   step, ``episode_metrics`` (``phri_envs.metrics.safety_info``).
 
@@ -66,7 +71,9 @@ With ``scenario=None`` wrap it in ``gymnasium.wrappers.TimeLimit``.
 - ``render_mode`` (None or "rgb_array").
 
 ## Version History
-- v0: initial release.
+- v0: initial release. Later, without a change of spaces or rewards: the oracle distance is
+  measured from the pipeline's end effector (the tool) rather than the tool and link 7, and
+  the info key ``sensed_human_point_m`` was added.
 """
 
 from __future__ import annotations
@@ -80,7 +87,7 @@ from gymnasium import spaces
 from phri_envs.control.trajectories import RestToRestPath
 from phri_envs.envs.base import PhriEnv, check_action
 from phri_envs.humans.scenario import Scenario
-from phri_envs.metrics.distance import DepthSensingPipeline, NearestDistance
+from phri_envs.metrics.distance import DepthSensingConfig, DepthSensingPipeline, NearestDistance
 from phri_envs.robots.lwr4 import FRI_CYCLE_S, LWR4Interface, LWR4InterfaceParams
 
 #: A and B relative to the flange at ``home`` (m), world frame.
@@ -110,9 +117,11 @@ class LWR4EnergyEnv(PhriEnv):
         super().__init__("lwr4", control_dt_s, scenario=scenario, render_mode=render_mode)
         self.distance_sensing = distance_sensing
         self.sensing = DepthSensingPipeline(self.model) if distance_sensing == "depth" else None
-        # Oracle: the simulator's distance from the end effector's geoms (the tool and link 7,
-        # as the pipeline measures from the end effector) to the nearest human geom.
-        ee_bodies = {self.model.body(name).id for name in ("tool", "link7")}
+        # Oracle: the simulator's distance from the end effector's geoms (those the pipeline
+        # measures from, DepthSensingConfig.end_effector_bodies) to the nearest human geom.
+        ee_names = (self.sensing.config if self.sensing is not None
+                    else DepthSensingConfig()).end_effector_bodies
+        ee_bodies = {self.model.body(name).id for name in ee_names}
         ee_geoms = [g for g in self.world.robot_geom_ids if self.model.geom_bodyid[g] in ee_bodies]
         human_of = [self.metrics.monitor.human_of_geom(g) for g in range(self.model.ngeom)]
         self._oracle = NearestDistance(self.model, ee_geoms, self.world.human_geom_ids, human_of)
@@ -127,6 +136,7 @@ class LWR4EnergyEnv(PhriEnv):
             [home_flange, points[0]], TASK_SPEED_M_S, 0.1 * TASK_ACCEL_M_S2, cyclic=False
         )
         self._distance = (7.0, np.zeros(3), "no_measurement_yet")
+        self._sensed_point: np.ndarray | None = None
         self._target_vel = np.zeros(3)
         self._target_acc = np.zeros(3)
         params = interface if interface is not None else LWR4InterfaceParams()
@@ -162,7 +172,7 @@ class LWR4EnergyEnv(PhriEnv):
             self.sensing.reset(rng=self.np_random)
         self._target, self._target_vel, self._target_acc = self.task_target(0.0)
         self._sense()
-        return self._obs(), {}
+        return self._obs(), {"sensed_human_point_m": self._point_info()}
 
     def step(
         self, action: np.ndarray
@@ -178,6 +188,7 @@ class LWR4EnergyEnv(PhriEnv):
             "command_clipped_joints": report.clipped,
             "speed_limit_exceeded": bool(readings.speed_limit_exceeded.any()),
             "distance_sensing_status": self._distance[2],
+            "sensed_human_point_m": self._point_info(),
         }
         truncated = self._close_step(info, self._target)
         self._target, self._target_vel, self._target_acc = self.task_target(
@@ -207,11 +218,16 @@ class LWR4EnergyEnv(PhriEnv):
             distance = float(nearest.distance_m)
         if point is None:
             self._distance = (distance, np.zeros(3), status)
+            self._sensed_point = None
             return
+        self._sensed_point = np.array(point, dtype=float)
         offset = np.asarray(point) - flange
         norm = float(np.linalg.norm(offset))
         direction = offset / norm if norm > 1e-9 else np.zeros(3)
         self._distance = (distance, direction, status)
+
+    def _point_info(self) -> np.ndarray | None:
+        return None if self._sensed_point is None else self._sensed_point.copy()
 
     def _obs(self) -> dict[str, np.ndarray]:
         readings = self.robot.readings

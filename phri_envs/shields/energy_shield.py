@@ -9,7 +9,10 @@ min ||tau - tau_policy||^2, which corrects mostly the light wrist joints: see
 limits (14), the kinetic-energy limit toward the human (15) with the distance-dependent
 bound (9)-(10) and, in contact, the potential-energy limit (16). The distance and direction
 to the human come from the observation (the env's sensing pipeline, or the oracle if the
-env was made so); contact is what the sensing says: a distance below
+env was made so), with the sensed nearest human point from the env's info
+(``sensed_human_point_m``): with it, the kinetic energy (7) is that of the tool point
+nearest the person, along the distance vector (eq. 2); without it, the flange's along
+``human_direction``. Contact is what the sensing says: a distance below
 ``contact_distance_m``. The shield never sees the simulator's ground truth.
 On an infeasible problem or a solver failure it brakes within the torque limits.
 
@@ -68,10 +71,12 @@ class EnergyShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.contact_distance_m = contact_distance_m
         self.active_tolerance_nm = active_tolerance_nm
         self._obs: dict[str, np.ndarray] | None = None
+        self._sensed_point: np.ndarray | None = None
 
     def reset(self, **kwargs: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)
         self._obs = obs
+        self._sensed_point = _sensed_point(info)
         info.update(shield_active=False, shield_correction_nm=0.0)
         return obs, info
 
@@ -85,7 +90,8 @@ class EnergyShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
             raise ValueError(f"EnergyShield action: expected {self.action_space.shape} finite "
                              f"values, got {action!r}")
         human, contact = sensed_human(float(obs["human_distance_m"][0]),
-                                      obs["human_direction"], self.contact_distance_m)
+                                      obs["human_direction"], self.contact_distance_m,
+                                      point_m=self._sensed_point)
         result = self.qp.solve(
             np.asarray(obs["q_rad"], dtype=float), np.asarray(obs["q_dot_rad_s"], dtype=float),
             np.asarray(obs["task_target_m"], dtype=float),
@@ -96,6 +102,7 @@ class EnergyShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
         tau = np.clip(result.tau_nm, self.action_space.low, self.action_space.high)
         obs, reward, terminated, truncated, info = self.env.step(tau.astype(np.float32))
         self._obs = obs
+        self._sensed_point = _sensed_point(info)
         correction = float(np.linalg.norm(tau - tau_policy))
         limit = result.kinetic_energy_limit_j
         info.update(
@@ -107,3 +114,12 @@ class EnergyShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
             shield_kinetic_energy_j=float(result.kinetic_energy_j),
         )
         return obs, reward, terminated, truncated, info
+
+
+def _sensed_point(info: dict[str, Any]) -> np.ndarray | None:
+    """The env's sensed nearest human point (``sensed_human_point_m``), or None."""
+    point = info.get("sensed_human_point_m")
+    if point is None:
+        return None
+    point = np.asarray(point, dtype=float)
+    return point if point.shape == (3,) and np.all(np.isfinite(point)) else None

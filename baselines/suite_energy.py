@@ -1,0 +1,319 @@
+"""phri-bench suite "energy": the LWR4 with and without the energy constraints, random approaches.
+
+Each seed draws one approach (:func:`random_approach`) and runs it twice on
+``LWR4Energy-v0``, both driven by ``paper_policy`` (the task QP tracking the A-B shuttle):
+
+- ``free``: without the energy constraints (the energy paper's first experiment);
+- ``shield``: inside ``EnergyShield`` (constraints (15), (16) of the energy paper).
+
+An approach is:
+
+- ``block`` (two in three): a person (human 0 from +x or human 1 from -y) puts a hand
+  into the robot's path at a random point (25 % to 75 % of the way from A to B, moved by up
+  to 5 cm on every axis), walking in over 0.6 to 1.5 s and reaching over 0.4 to 1.0 s,
+  holds it 1.5 to 3 s against the robot bracing with 30 to 80 N, then withdraws: the robot
+  runs into the hand at whatever speed it has at that point of its path (the paper's test
+  case, randomised);
+- ``hit`` (one in three): a person strikes the moving robot (the tool, link 6 or, from
+  human 1's side, link 5) at 0.3 to 1.5 m/s, setting off 0 to 1.5 s into the episode.
+
+Per run: the energy dissipated at each impact, the peak impact force, the ISO/TS 15066
+force ratio of every contact event per body region, and the largest ratio of the true
+kinetic energy toward the human (approaching) to its limit (9)-(10) at the sensed distance.
+Ground truth from ``phri_envs.metrics``; the controllers see only the sensed distance
+(oracle by default; ``--full`` also runs the depth pipeline).
+
+Quick: 6 seeds (12 episodes, about 25 s of one core); full: every seed of ``options.seeds``
+with oracle and depth sensing. Episodes run in ``options.workers`` processes.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import os
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from phri_envs.bench.suite import SuiteOptions, SuiteResult
+
+#: Seeds of the quick run.
+QUICK_SEEDS = 6
+VARIANTS: tuple[str, ...] = ("free", "shield")
+#: The energy paper's figures (Sec. 4): dissipated at impact without and with the constraints.
+PAPER_DISSIPATED_J = {"free": 2.0, "shield": 0.02}
+#: Half-length of the env's A-B path (m) along world y, about the path's midpoint
+#: (``envs/lwr4_energy.TASK_POINTS_FROM_HOME_M``).
+PATH_HALF_LENGTH_M = 0.4
+
+
+def random_approach(seed: int) -> tuple[Any, dict[str, Any]]:
+    """The scenario of one seed (module docstring) and a description of what was drawn."""
+    from phri_envs.humans.behaviours import Block, Hit
+    from phri_envs.humans.scenario import Scenario
+    from phri_envs.humans.scenarios import LWR4_PATH_MIDPOINT_M
+
+    rng = np.random.default_rng([seed, 8])
+    human = int(rng.integers(2))
+    if rng.random() < 2.0 / 3.0:
+        fraction = float(rng.uniform(0.25, 0.75))
+        offset = rng.uniform(-0.05, 0.05, 3)
+        point = np.asarray(LWR4_PATH_MIDPOINT_M) + offset
+        point[1] += PATH_HALF_LENGTH_M * (2.0 * fraction - 1.0)
+        walk_s, reach_s = float(rng.uniform(0.6, 1.5)), float(rng.uniform(0.4, 1.0))
+        hold_s, force_n = float(rng.uniform(1.5, 3.0)), float(rng.uniform(30.0, 80.0))
+        t_start = float(rng.uniform(1.0, 2.5))
+        event: Any = Block(t_start_s=t_start, duration_s=hold_s,
+                           point_m=tuple(float(x) for x in point), max_force_n=force_n,
+                           human=human, walk_s=walk_s, reach_s=reach_s, return_to_rest=False)
+        described = {"kind": "block", "human": human, "target": "path",
+                     "path_fraction": fraction, "hand_speed_m_s": 0.0,
+                     "contact_s": event.nominal_contact_s}
+    else:
+        targets = ("tool", "link6") if human == 0 else ("tool", "link5")
+        target = targets[int(rng.integers(len(targets)))]
+        speed = float(rng.uniform(0.3, 1.5))
+        event = Hit(t_start_s=float(rng.uniform(0.0, 1.5)), target=target, speed_m_s=speed,
+                    human=human, return_to_rest=False)
+        described = {"kind": "hit", "human": human, "target": target,
+                     "path_fraction": math.nan, "hand_speed_m_s": speed,
+                     "contact_s": event.nominal_contact_s}
+    scenario = Scenario(events=[event], duration_s=event.nominal_end_s + 0.5,
+                        name=f"energy_random_{seed}", robot="lwr4")
+    return scenario, described
+
+
+def run_episode(job: tuple[int, str, str]) -> dict[str, Any]:
+    """One (seed, variant, sensing) episode: its row and its contact events."""
+    import gymnasium as gym
+
+    import phri_envs  # noqa: F401
+    from phri_envs.control.energy_qp import EnergyQPParams, kinetic_energy_limit_j
+    from phri_envs.control.paper_policies import paper_policy
+    from phri_envs.shields import EnergyShield
+
+    seed, variant, sensing = job
+    scenario, described = random_approach(seed)
+    env = gym.make("phri_envs/LWR4Energy-v0", scenario=scenario, distance_sensing=sensing)
+    if variant == "shield":
+        env = EnergyShield(env)
+    policy = paper_policy(env)
+    params = EnergyQPParams()
+    obs, info = env.reset(seed=seed)
+    worst_ratio, braking, steps = 0.0, 0, 0
+    while True:
+        sensed = float(obs["human_distance_m"][0])
+        seen = bool(np.linalg.norm(obs["human_direction"]) > 0.5)
+        obs, _, terminated, truncated, info = env.step(policy(obs))
+        steps += 1
+        braking += info.get("shield_qp_status", "optimal") != "optimal"
+        if seen and info["kinetic_energy_j"] > 0:
+            ratio = info["kinetic_energy_j"] / kinetic_energy_limit_j(sensed, params)
+            worst_ratio = max(worst_ratio, ratio)
+        if terminated or truncated:
+            break
+    env.close()
+    m = info["episode_metrics"]
+    events = [{"seed": seed, "variant": variant, "sensing": sensing, "region": e["region"],
+               "robot_body": e["robot_body"], "peak_force_n": e["peak_force_n"],
+               "peak_iso_force_ratio": e["peak_iso_force_ratio"],
+               "dissipated_energy_j": e["dissipated_energy_j"]} for e in m["events"]]
+    row = {"seed": seed, "variant": variant, "sensing": sensing, **described,
+           "n_contact_events": m["n_contact_events"],
+           "peak_dissipated_energy_j": m["peak_dissipated_energy_j"],
+           "total_dissipated_energy_j": m["total_dissipated_energy_j"],
+           "peak_impact_force_n": m["peak_impact_force_n"],
+           "peak_contact_force_n": m["peak_contact_force_n"],
+           "peak_iso_force_ratio": m["peak_iso_force_ratio"],
+           "iso_violation_events": m["iso_violation_events"],
+           "max_kinetic_energy_over_limit": worst_ratio,
+           "braking_steps": braking, "steps": steps,
+           "sim_unstable": bool(info.get("sim_unstable", False))}
+    return {"row": row, "events": events}
+
+
+def _map(jobs: list[tuple[int, str, str]], workers: int) -> list[dict[str, Any]]:
+    """``run_episode`` over the jobs, in ``workers`` single-threaded spawned processes."""
+    if workers <= 1 or len(jobs) <= 1:
+        return [run_episode(job) for job in jobs]
+    threads = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+    saved = {name: os.environ.get(name) for name in threads}
+    os.environ.update({name: "1" for name in threads})
+    try:
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(min(workers, len(jobs)), mp_context=context) as pool:
+            return list(pool.map(run_episode, jobs))
+    finally:
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
+
+
+def _stats(values: list[float]) -> tuple[float, float, float]:
+    """Median, 90th percentile and maximum (NaN for none)."""
+    if not values:
+        return math.nan, math.nan, math.nan
+    a = np.asarray(values, dtype=float)
+    return float(np.median(a)), float(np.percentile(a, 90)), float(a.max())
+
+
+def _fmt(x: float) -> str:
+    return "-" if not math.isfinite(x) else (f"{x:.3g}" if abs(x) < 100 else f"{x:.0f}")
+
+
+def summarise(rows: list[dict[str, Any]], events: list[dict[str, Any]]) -> tuple[str, dict]:
+    """The Markdown section and the aggregate numbers."""
+    sensings = sorted({r["sensing"] for r in rows}, key=["oracle", "depth"].index)
+    seeds = sorted({r["seed"] for r in rows})
+    md = ["## energy: the LWR4 with and without the energy constraints", "",
+          f"{len(seeds)} random approaches (seeds {seeds[0]}-{seeds[-1]}; `baselines."
+          "suite_energy`), each run without (`free`) and with (`shield`) the constraints, "
+          "both driven by `paper_policy`. Medians, 90th percentiles and maxima over the "
+          "approaches; dissipated energy per episode is its largest impact's.", "",
+          "| sensing | variant | approaches with contact | dissipated (J) med / p90 / max | "
+          "paper (J) | peak impact force (N) med / p90 / max | peak ISO ratio med / max | "
+          "E_c over limit, max | braking steps |",
+          "|---|---|---|---|---|---|---|---|---|"]
+    aggregate: dict[str, Any] = {}
+    for sensing in sensings:
+        for variant in VARIANTS:
+            sel = [r for r in rows if r["sensing"] == sensing and r["variant"] == variant]
+            touched = [r for r in sel if r["n_contact_events"] > 0]
+            diss = _stats([r["peak_dissipated_energy_j"] for r in touched])
+            force = _stats([r["peak_impact_force_n"] for r in touched])
+            iso = _stats([r["peak_iso_force_ratio"] for r in touched])
+            over = max((r["max_kinetic_energy_over_limit"] for r in sel), default=math.nan)
+            braking = sum(r["braking_steps"] for r in sel)
+            aggregate[f"{sensing}/{variant}"] = {"dissipated_j": diss, "impact_force_n": force,
+                                                 "iso_ratio": iso, "energy_over_limit": over,
+                                                 "with_contact": len(touched)}
+            md.append(f"| {sensing} | {variant} | {len(touched)} / {len(sel)} | "
+                      f"{' / '.join(_fmt(x) for x in diss)} | "
+                      f"{PAPER_DISSIPATED_J[variant]:g} | "
+                      f"{' / '.join(_fmt(x) for x in force)} | {_fmt(iso[0])} / "
+                      f"{_fmt(iso[2])} | {_fmt(over)} | {braking} |")
+    md += ["", "ISO/TS 15066 force ratio (peak force over the region's limit) of every contact "
+           "event, per body region:", "",
+           "| sensing | region | free: events, ratio med / max | shield: events, ratio med / "
+           "max |", "|---|---|---|---|"]
+    for sensing in sensings:
+        regions = sorted({e["region"] for e in events if e["sensing"] == sensing})
+        for region in regions:
+            cells = []
+            for variant in VARIANTS:
+                ratios = [e["peak_iso_force_ratio"] for e in events if e["region"] == region
+                          and e["variant"] == variant and e["sensing"] == sensing]
+                med, _, top = _stats(ratios)
+                cells.append(f"{len(ratios)}, {_fmt(med)} / {_fmt(top)}")
+            md.append(f"| {sensing} | {region} | {cells[0]} | {cells[1]} |")
+    md += ["", *notes(rows, aggregate)]
+    return "\n".join(md), aggregate
+
+
+def notes(rows: list[dict[str, Any]], aggregate: dict[str, Any]) -> list[str]:
+    """Why figures differ from the paper's by more than 2x, from this run's numbers."""
+    out = ["Against the paper (2 J dissipated without the constraints, 0.02 J with them):", ""]
+    free = aggregate.get("oracle/free")
+    shield = aggregate.get("oracle/shield")
+    if free and math.isfinite(free["dissipated_j"][0]) and free["dissipated_j"][0] < 1.0:
+        out.append(
+            f"- Without the constraints the median is {_fmt(free['dissipated_j'][0])} J, below "
+            "the paper's 2 J: the approaches are random, so the robot meets the hand at every "
+            "speed of its path, not only at full speed; and a struck hand (0.6 kg ISO/TS "
+            "15066 effective mass on a soft arm) recoils, so the robot keeps much of its "
+            "energy (the paper's person braced the hand). People's own hits at up to 1.5 m/s "
+            "also count, where the robot's energy toward the hand is small.")
+    if shield and math.isfinite(shield["dissipated_j"][2]) and shield["dissipated_j"][2] > 0.04:
+        blocks = [r for r in rows if r["variant"] == "shield" and r["sensing"] == "oracle"
+                  and r["peak_dissipated_energy_j"] > 0.04]
+        kinds = ", ".join(f"seed {r['seed']} ({r['kind']} {r['target']}, "
+                          f"{_fmt(r['peak_dissipated_energy_j'])} J)" for r in blocks)
+        out.append(
+            f"- With the constraints the worst approaches dissipate more than 2 x 0.02 J "
+            f"({kinds}): (15) bounds the energy of the flange toward the sensed nearest "
+            "point only. A hand that strikes the robot brings its own energy (the metric "
+            "counts the robot's loss, which the person's push adds to); a link other than "
+            "the end effector (the paper constrains the end effector only) or the tool's "
+            "far end as the wrist turns can reach the person first; and the nearest point "
+            "can jump from one limb to another faster than the robot can brake (the QP is "
+            "then infeasible and brakes: see the braking steps).")
+    depth = aggregate.get("depth/shield")
+    if depth and shield and math.isfinite(depth["dissipated_j"][0]):
+        out.append(
+            f"- Depth sensing (30 Hz, 67 ms latency, 1 cm self-filter padding): median "
+            f"{_fmt(depth['dissipated_j'][0])} J with the constraints against "
+            f"{_fmt(shield['dissipated_j'][0])} J with the oracle: near contact the sensed "
+            "distance lags the truth by centimetres, so the limit (9)-(10) is applied at too "
+            "large a distance.")
+    return out
+
+
+def plot(rows: list[dict[str, Any]], events: list[dict[str, Any]], out_dir: Path
+         ) -> list[Path]:
+    """Dissipated energy per approach, free against shield, and ISO ratios per region."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    paths = []
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
+    for sensing, marker in (("oracle", "o"), ("depth", "s")):
+        pairs = {}
+        for r in rows:
+            if r["sensing"] == sensing:
+                pairs.setdefault(r["seed"], {})[r["variant"]] = r["peak_dissipated_energy_j"]
+        xy = np.array([(p["free"], p["shield"]) for p in pairs.values()
+                       if "free" in p and "shield" in p])
+        if xy.size:
+            axes[0].scatter(xy[:, 0], xy[:, 1], marker=marker, label=sensing)
+    axes[0].axhline(0.02, color="r", ls="--", label="E_c_safe = 0.02 J")
+    axes[0].plot([1e-4, 3], [1e-4, 3], "k:", lw=0.8, label="equal")
+    axes[0].set_xscale("symlog", linthresh=1e-3)
+    axes[0].set_yscale("symlog", linthresh=1e-3)
+    axes[0].set_xlabel("dissipated without the constraints (J)")
+    axes[0].set_ylabel("dissipated with EnergyShield (J)")
+    axes[0].set_title("largest impact of each approach")
+    axes[0].legend(fontsize=8)
+    regions = sorted({e["region"] for e in events})
+    width = 0.38
+    for k, variant in enumerate(VARIANTS):
+        top = [max((e["peak_iso_force_ratio"] for e in events
+                    if e["region"] == region and e["variant"] == variant), default=0.0)
+               for region in regions]
+        axes[1].bar(np.arange(len(regions)) + (k - 0.5) * width, top, width, label=variant)
+    axes[1].axhline(1.0, color="r", ls="--", label="ISO/TS 15066 limit")
+    axes[1].set_xticks(np.arange(len(regions)), regions, rotation=30, ha="right", fontsize=8)
+    axes[1].set_ylabel("max peak force / limit")
+    axes[1].set_title("ISO/TS 15066 force ratio per region")
+    axes[1].legend(fontsize=8)
+    fig.tight_layout()
+    paths.append(Path(out_dir) / "energy_suite.png")
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+    return paths
+
+
+def run(options: SuiteOptions) -> SuiteResult:
+    """The suite (module docstring)."""
+    seeds = tuple(options.seeds) or tuple(range(QUICK_SEEDS))
+    if options.quick:
+        seeds = seeds[:QUICK_SEEDS]
+    sensings = ("oracle",) if options.quick else ("oracle", "depth")
+    jobs = [(seed, variant, sensing) for sensing in sensings for seed in seeds
+            for variant in VARIANTS]
+    results = _map(jobs, options.workers)
+    rows = [r["row"] for r in results]
+    events = [e for r in results for e in r["events"]]
+    summary_md, aggregate = summarise(rows, events)
+    figures = plot(rows, events, options.out_dir)
+    summary_md += "\n\n" + "\n".join(f"![{p.stem}]({Path(options.out_dir).name}/{p.name})"
+                                     for p in figures)
+    return SuiteResult(name="energy", rows=rows, summary_md=summary_md, figures=figures,
+                       data={"events": events, "aggregate": aggregate,
+                             "sensings": list(sensings), "seeds": list(seeds)})
