@@ -232,8 +232,8 @@ def test_adversary_out_of_range_hand_speed_is_flagged(env_id: str) -> None:
     env.reset(seed=0)
     action = np.zeros(env.action_space.shape, dtype=np.float32)
     action[0] = 0.5
-    assert env.step(action)[4]["command_clipped"] is False
+    assert env.step(action)[4]["hand_command_clipped"] is False
     action[0] = 10.0 * env.action_space.high[0]
     info = env.step(action)[4]
-    assert info["command_clipped"] is True
+    assert info["hand_command_clipped"] is True
     assert info["hand_speed_m_s"] <= float(env.action_space.high[0]) + 1e-9
