@@ -135,9 +135,10 @@ class AdversaryActionMap:
         high = [p.hand_speed_max_m_s] * 3 + [p.walk_speed_max_m_s] * (2 if p.walking else 0)
         return np.array(high, dtype=np.float64)
 
-    def reset(self, data: mujoco.MjData) -> None:
-        """Put the person at the scene's rest pose and start the plan there."""
-        self.handles.place_at_rest(data)
+    def reset(self, data: mujoco.MjData, base_pos_m: FloatArray | None = None) -> None:
+        """Put the person at rest (on ``base_pos_m``, x and y, world; default the scene's
+        rest position, facing as in the scene) and start the plan there."""
+        self.handles.place_at_rest(data, base_pos_m)
         mujoco.mj_forward(self.model, data)
         self.driver.reset(data)
         self.driver.posture = 0.0
