@@ -69,7 +69,7 @@ it never ends by itself: wrap it in ``gymnasium.wrappers.TimeLimit``.
 - ``interface`` (``KR5InterfaceParams`` or None): rates, drive gains, noise, latency.
 - ``task_wait_tolerance_m`` (float, default 0.02): tracking error beyond which the task
   clock waits.
-- ``render_mode`` (None or "rgb_array").
+- ``render_mode`` (None, "rgb_array" or "human"; see ``phri_envs.envs.base.PhriEnv``).
 
 ## Version History
 - v0: initial release.

@@ -68,7 +68,7 @@ With ``scenario=None`` wrap it in ``gymnasium.wrappers.TimeLimit``.
 - ``control_dt_s`` (float, default 0.015): the energy paper's control period (Sec. 4),
   down to the 1 ms physics step.
 - ``interface`` (``LWR4InterfaceParams`` or None): gravity compensation, noise, latency.
-- ``render_mode`` (None or "rgb_array").
+- ``render_mode`` (None, "rgb_array" or "human"; see ``phri_envs.envs.base.PhriEnv``).
 
 ## Version History
 - v0: initial release. Later, without a change of spaces or rewards: the oracle distance is

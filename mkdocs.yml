@@ -1,0 +1,53 @@
+# The documentation site: `make docs` (mkdocs build --strict into out/site); tests/test_docs.py
+# builds it too. Env pages and the reference pages are generated from the code's docstrings
+# by docs/hooks/generate.py; the reference results' figures come from baselines/results/.
+site_name: phri_envs
+site_description: Gymnasium environments on MuJoCo for physical human-robot interaction safety
+docs_dir: docs
+exclude_docs: |
+  hooks/
+hooks:
+  - docs/hooks/generate.py
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - content.code.copy
+markdown_extensions:
+  - admonition
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.superfences
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
+nav:
+  - Home: index.md
+  - Getting started: getting-started.md
+  - Environments:
+      - envs/kr5collab-v0.md
+      - envs/lwr4energy-v0.md
+      - envs/kr5humanadversary-v0.md
+      - envs/lwr4humanadversary-v0.md
+      - Rendering: rendering.md
+  - Metrics: metrics.md
+  - Shields around your policy: shields.md
+  - Reproductions: reproductions.md
+  - Benchmark (phri-bench): benchmark.md
+  - Training an adversary: adversary.md
+  - Adding a robot or a scenario: extending.md
+  - Reference (docstrings):
+      - reference/safety_info.md
+      - reference/contacts.md
+      - reference/energy.md
+      - reference/distance.md
+      - reference/iso_ts15066.md
+      - reference/detection_scoring.md
+      - reference/detector_shield.md
+      - reference/energy_shield.md
+      - reference/scenarios.md
+      - reference/phri_bench.md
+  - Reference results: results/summary.md
