@@ -16,9 +16,11 @@ machine's load: (a) the env, each step being the policy's call and ``env.step`` 
 an episode's end are not timed); (b) the same block's physics alone, replayed with raw
 ``mujoco.mj_step`` on a second ``MjData`` of the same model: it starts from a copy of the
 env's state at the block's start and, before each control period, takes the inputs the env
-gave the physics for that period (``ctrl``, the mocap targets, ``eq_active`` and the
-trees' sleep state), recorded by a hook on ``World.step``. The replay is the same
-trajectory (same contacts, same solver work) without any Python. Both are timed with CPU
+gave the physics for that period (``ctrl``, the mocap targets, ``eq_active`` and ``qvel``,
+which carries the wake-up nudges of sleeping human segments: ``phri_envs.sim.world``),
+recorded by a hook on ``World.step``. The replay is the same trajectory (same contacts,
+same solver work, same sleeping segments) without any Python; ``replay_max_qpos_error``
+reports how exactly it followed the env's (0 when bit-exact). Both are timed with CPU
 time (``time.process_time``: the machine is shared, and CPU time is what the process used)
 and wall time. The hook's own cost (the input copies) is timed and taken out of the env's
 time. The supervisor (``KR5Supervisor.step`` inside ``DetectorShield``) is timed per call
@@ -111,7 +113,7 @@ class _PhysicsRecorder:
                 prepare()
             d = self.world.data
             self.inputs.append((d.ctrl.copy(), d.mocap_pos.copy(), d.mocap_quat.copy(),
-                                d.eq_active.copy(), d.tree_asleep.copy()))
+                                d.eq_active.copy(), d.qvel.copy()))
             self.n_substeps.append(n_substeps)
             self.cpu_s += time.process_time() - t0
             inner(n_substeps, after_substep)
@@ -128,13 +130,13 @@ def _replay(model: mujoco.MjModel, data: mujoco.MjData,
             recorder: _PhysicsRecorder) -> tuple[float, float]:
     """Raw ``mj_step`` of the recorded periods; (cpu_s, wall_s)."""
     w0, c0 = time.perf_counter(), time.process_time()
-    for (ctrl, mpos, mquat, eq, asleep), n in zip(recorder.inputs, recorder.n_substeps,
-                                                   strict=True):
+    for (ctrl, mpos, mquat, eq, qvel), n in zip(recorder.inputs, recorder.n_substeps,
+                                                 strict=True):
         data.ctrl[:] = ctrl
         data.mocap_pos[:] = mpos
         data.mocap_quat[:] = mquat
         data.eq_active[:] = eq
-        data.tree_asleep[:] = asleep
+        data.qvel[:] = qvel
         mujoco.mj_step(model, data, nstep=n)
     return time.process_time() - c0, time.perf_counter() - w0
 
@@ -211,6 +213,7 @@ def measure(case: EnvCase, steps: int = 3000, block: int = 250, seed: int = 0,
     done_steps = 0
     physics_periods = 0
     resets = 0
+    replay_error = 0.0
     while done_steps < steps:
         n = min(block, steps - done_steps)
         recorder.clear()
@@ -227,6 +230,7 @@ def measure(case: EnvCase, steps: int = 3000, block: int = 250, seed: int = 0,
         hook_cpu += recorder.cpu_s
         c, w = _replay(model, raw, recorder)
         raw_cpu, raw_wall = raw_cpu + c, raw_wall + w
+        replay_error = max(replay_error, float(np.max(np.abs(raw.qpos - world.data.qpos))))
         physics_periods += len(recorder.inputs)
         done_steps += taken
         if terminated or truncated:
@@ -249,6 +253,7 @@ def measure(case: EnvCase, steps: int = 3000, block: int = 250, seed: int = 0,
         "env_over_physics_wall": env_wall / raw_wall,
         "env_us_per_step_cpu": 1e6 * env_cpu / done_steps,
         "physics_us_per_step_cpu": 1e6 * raw_cpu / max(physics_periods, 1),
+        "replay_max_qpos_error": replay_error,
         "target_steps_per_s": case.target_steps_s,
         "target_env_over_physics": case.target_ratio,
         "supervisor_median_us_cpu": float("nan"),

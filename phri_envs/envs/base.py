@@ -68,7 +68,7 @@ class PhriEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
                 f"render_mode: unknown {render_mode!r}; valid choices: "
                 f"{[None, *self.metadata['render_modes']]}"
             )
-        self.world = World(robot)
+        self.world = World(robot, sleep=True)
         physics_dt = self.world.timestep_s
         frame_skip = round(control_dt_s / physics_dt)
         if frame_skip < 1 or abs(frame_skip * physics_dt - control_dt_s) > 1e-9:

@@ -43,6 +43,7 @@ from phri_envs.humans.body import (
     HandCommand,
     HumanDriver,
     HumanHandles,
+    cross3,
     rot_z,
     slerp,
 )
@@ -1294,7 +1295,7 @@ class _HitRuntime(_ContactRuntime):
         axis = self.ctx.robot.main_axis(step.data, self.spec.target)
         if axis is None:
             return None
-        hint = np.cross(self.dir, axis)
+        hint = cross3(self.dir, axis)
         return hint if np.linalg.norm(hint) > 0.3 else None
 
     def _pre_contact_goal(self, touch: FloatArray) -> FloatArray:

@@ -23,6 +23,7 @@ in the world.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import mujoco
@@ -100,18 +101,26 @@ def rot_z(yaw_rad: float) -> FloatArray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+def cross3(a: FloatArray | Sequence[float], b: FloatArray | Sequence[float]) -> FloatArray:
+    """Cross product of two 3-vectors: ``np.cross``'s result, bit for bit, without its
+    several microseconds of general-case overhead."""
+    a0, a1, a2 = np.asarray(a, dtype=np.float64).tolist()
+    b0, b1, b2 = np.asarray(b, dtype=np.float64).tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def rotation_between(a: FloatArray, b: FloatArray) -> FloatArray:
     """Smallest rotation (3 x 3) taking unit vector ``a`` onto unit vector ``b``."""
-    axis = np.cross(a, b)
+    axis = cross3(a, b)
     sin = float(np.linalg.norm(axis))
     cos = float(np.dot(a, b))
     if sin < 1e-9:
         if cos > 0.0:
             return np.eye(3)
         # Half turn about any axis perpendicular to a.
-        perp = np.cross(a, [1.0, 0.0, 0.0])
+        perp = cross3(a, [1.0, 0.0, 0.0])
         if np.linalg.norm(perp) < 1e-6:
-            perp = np.cross(a, [0.0, 1.0, 0.0])
+            perp = cross3(a, [0.0, 1.0, 0.0])
         perp /= np.linalg.norm(perp)
         return 2.0 * np.outer(perp, perp) - np.eye(3)
     k = axis / sin
@@ -513,7 +522,7 @@ class HumanHandles:
                 return self.palm_facing_quat(side, palm_normal, yaw_rad)
             fingers = unit(hint)
             y_axis = n * float(np.sign(self.arms[side].palm_normal_in_hand[1]))
-            z_axis = np.cross(fingers, y_axis)
+            z_axis = cross3(fingers, y_axis)
             if z_axis[2] < 0.0:
                 fingers, z_axis = -fingers, -z_axis
             return quat_from_mat(np.column_stack([fingers, y_axis, z_axis]))
@@ -528,7 +537,7 @@ class HumanHandles:
         palm_local = np.array(self.arms[side].palm_normal_in_hand)
         # The hand frame's y axis is the palm normal, up to its sign per side.
         y_axis = n * float(np.sign(palm_local[1]))
-        z_axis = np.cross(fingers, y_axis)
+        z_axis = cross3(fingers, y_axis)
         if abs(float(n[2])) < 0.8 and z_axis[2] < 0.0:  # keep the thumb up
             fingers = -fingers
             z_axis = -z_axis
@@ -856,6 +865,13 @@ class HumanDriver:
         self._last_goal: dict[str, tuple[FloatArray, FloatArray]] = {}
         self._last_quat: dict[str, FloatArray] = {}
         self._rest_cache: dict[tuple, dict[str, tuple[FloatArray, FloatArray]]] = {}
+        # Steady state (every goal equal to the last one, feedforward only, no hand
+        # command): the arguments it holds for, and the mocap poses and targets it gives.
+        self._steady_key: tuple | None = None
+        self._steady: tuple[dict[str, FloatArray], FloatArray, FloatArray] | None = None
+        self._seg_qpos = np.array([handles.segment_qpos[seg] for seg in SEGMENTS])
+        self._seg_mocap = np.array([handles.segment_mocap[seg] for seg in SEGMENTS])
+        self._max_offset_m = np.array([self.trackers[seg].max_offset_m for seg in SEGMENTS])
         self.posture = 0.0
         """Arm posture of the arms at rest: 0 the model's rest, 1 hanging (see
         :meth:`HumanHandles.posture_hand_pos`); it persists between commands."""
@@ -866,6 +882,7 @@ class HumanDriver:
             seg: (self.handles.segment_pos(data, seg), np.zeros(3)) for seg in SEGMENTS
         }
         self._last_quat = {seg: self.handles.segment_quat(data, seg) for seg in SEGMENTS}
+        self._steady_key = self._steady = None
 
     def resync(self, data: mujoco.MjData, segment: str) -> None:
         """Take a segment's measured state as its desired state now (after a contact, when
@@ -874,6 +891,7 @@ class HumanDriver:
             self.handles.segment_pos(data, segment),
             self.handles.segment_vel(data, segment),
         )
+        self._steady_key = self._steady = None
 
     def last_goal(self, segment: str) -> tuple[FloatArray, FloatArray]:
         """The desired COM position and velocity the previous step asked for (now)."""
@@ -915,13 +933,21 @@ class HumanDriver:
         base = h.rest_base_pos_m.copy()
         base[:2] = np.asarray(base_pos_m)[:2]
         vel = np.zeros(3) if base_vel_m_s is None else np.asarray(base_vel_m_s, dtype=float)
+        key = None
+        if not hands:
+            key = (*base.tolist(), float(base_yaw_rad), *vel.tolist(), float(yaw_rate_rad_s),
+                   self.posture if posture is None else min(max(float(posture), 0.0), 1.0),
+                   float(posture_rate_1_s))
+            steady = self._steady_output(data, key)
+            if steady is not None:
+                return steady
         data.mocap_pos[h.base_mocap] = base
         data.mocap_quat[h.base_mocap] = yaw_quat(base_yaw_rad)
         goals: dict[str, SegmentGoal] = {}
         omega = np.array([0.0, 0.0, yaw_rate_rad_s])
         for seg in TRUNK_SEGMENTS:
             p, q = h.rest_segment_pose(seg, base, base_yaw_rad)
-            goals[seg] = SegmentGoal(p, vel + np.cross(omega, p - base), q)
+            goals[seg] = SegmentGoal(p, vel + cross3(omega, p - base), q)
         hands = dict(hands or {})
         if posture is not None:
             self.posture = min(max(float(posture), 0.0), 1.0)
@@ -978,10 +1004,53 @@ class HumanDriver:
                     h.segment_quat(data, seg), self._angular_velocity(data, seg), goal.quat
                 )
             data.mocap_quat[h.segment_mocap[seg]] = quat
-            self._last_goal[seg] = (np.asarray(goal.pos_m, float), np.asarray(goal.vel_m_s, float))
+            new_goal = (np.asarray(goal.pos_m, float), np.asarray(goal.vel_m_s, float))
+            last_goal = self._last_goal.get(seg)
+            if last_goal is None or not (
+                np.array_equal(new_goal[0], last_goal[0])
+                and np.array_equal(new_goal[1], last_goal[1])
+            ):
+                key = None  # not steady: the next step's targets differ
+            if goal.feedback != 0.0 or goal.hold_orientation:
+                key = None
+            self._last_goal[seg] = new_goal
             self._last_quat[seg] = np.asarray(goal.quat, dtype=float)
             out[seg] = u
+        if key is not None:
+            self._steady_key = key
+            self._steady = (
+                {seg: u.copy() for seg, u in out.items()},
+                data.mocap_pos[self._seg_mocap].copy(),
+                data.mocap_quat[self._seg_mocap].copy(),
+            )
+        else:
+            self._steady_key = self._steady = None
         return out
+
+    def _steady_output(self, data: mujoco.MjData, key: tuple) -> dict[str, FloatArray] | None:
+        """The targets of a command repeated at steady state, or None to compute them.
+
+        At steady state (every segment's goal the same as the last step's, feedforward
+        only) each weld target is a function of the goals alone, so the last step's
+        targets are this step's, bit for bit, unless a segment has been pushed so far from
+        its target that the force cap of :meth:`WeldTracker.target` clips it (checked,
+        with a margin, from the measured positions).
+        """
+        if self._steady is None or key != self._steady_key:
+            return None
+        targets, mocap_pos, mocap_quat = self._steady
+        adr = self._seg_qpos
+        pos = data.qpos[(adr[:, None] + np.arange(3)).ravel()].reshape(-1, 3)
+        offset = np.sqrt(((mocap_pos - pos) ** 2).sum(axis=1))
+        if np.any(offset >= 0.999 * self._max_offset_m):
+            return None
+        h = self.handles
+        self.posture = key[8]
+        data.mocap_pos[h.base_mocap] = key[:3]
+        data.mocap_quat[h.base_mocap] = yaw_quat(key[3])
+        data.mocap_pos[self._seg_mocap] = mocap_pos
+        data.mocap_quat[self._seg_mocap] = mocap_quat
+        return {seg: u.copy() for seg, u in targets.items()}
 
     def _angular_velocity(self, data: mujoco.MjData, segment: str) -> FloatArray:
         """A segment's angular velocity in world axes (free joints store it in body axes)."""
@@ -1012,7 +1081,7 @@ class HumanDriver:
         if posture_rate != 0.0:
             later = self._posture_pose(side, base, yaw, self.posture + 1e-4)
         for seg, (p, q) in poses.items():
-            v = base_vel + np.cross(omega, p - base) if yaw_rate != 0.0 else base_vel.copy()
+            v = base_vel + cross3(omega, p - base) if yaw_rate != 0.0 else base_vel.copy()
             if later is not None:
                 v = v + (later[seg][0] - p) / 1e-4 * posture_rate
             goals[seg] = SegmentGoal(p, v, q)
@@ -1030,7 +1099,7 @@ class HumanDriver:
         shoulder = h.shoulder_for_base(side, base, yaw)
         elbow = shoulder + arm.upper_arm_m * (R @ np.array(arm.upper_arm_axis_rest))
         forward = R @ np.array(arm.forearm_axis_rest)
-        lateral = unit(np.cross(forward, [0.0, 0.0, -1.0]))
+        lateral = unit(cross3(forward, [0.0, 0.0, -1.0]))
         q_turn = rotvec_to_quat(theta * lateral)
         R_turn = mat_from_quat(q_turn)
         out: dict[str, tuple[FloatArray, FloatArray]] = {}
@@ -1056,7 +1125,7 @@ class HumanDriver:
         h = self.handles
         pos = h.posture_hand_pos(side, base_pos_m, base_yaw_rad, self.posture)
         vel = np.zeros(3) if base_vel_m_s is None else np.asarray(base_vel_m_s, dtype=float)
-        vel = vel + np.cross([0.0, 0.0, yaw_rate_rad_s], pos - np.asarray(base_pos_m))
+        vel = vel + cross3([0.0, 0.0, yaw_rate_rad_s], pos - np.asarray(base_pos_m))
         if posture_rate_1_s != 0.0:
             later = h.posture_hand_pos(side, base_pos_m, base_yaw_rad, self.posture + 1e-3)
             vel = vel + (later - pos) / 1e-3 * posture_rate_1_s

@@ -14,7 +14,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from phri_envs.humans.body import HumanHandles
+from phri_envs.humans.body import HumanHandles, cross3
 
 FloatArray = NDArray[np.float64]
 
@@ -179,7 +179,7 @@ class RobotView:
         body = self._target_body(target)
         mujoco.mj_objectVelocity(self.model, data, mujoco.mjtObj.mjOBJ_BODY, body, self._vel6, 0)
         omega, v_origin = self._vel6[:3], self._vel6[3:]
-        return v_origin + np.cross(omega, np.asarray(point) - data.xpos[body])
+        return v_origin + cross3(omega, np.asarray(point) - data.xpos[body])
 
     def gap_m(self, data: mujoco.MjData, geom: int, target: str, distmax_m: float = 1.0) -> float:
         """Smallest distance from one geom (a hand) to a target's geoms (m, < 0 penetrating)."""

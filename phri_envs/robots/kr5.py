@@ -172,6 +172,12 @@ class KR5Interface:
         self._act_adr = model.actuator_actadr[self._servo_ids]
         self._force_adr = model.sensor("ft_force").adr[0]
         self._torque_adr = model.sensor("ft_torque").adr[0]
+        # The six F/T readings as one slice of sensordata when the pair is contiguous (as in
+        # kr5.xml), else an index array: one NumPy operation per 1 kHz sample. (A slice,
+        # not a stored view: a view would not follow the data through a copy or pickle.)
+        self._ft_contiguous = self._torque_adr == self._force_adr + 3
+        self._ft_index = np.r_[self._force_adr : self._force_adr + 3,
+                               self._torque_adr : self._torque_adr + 3]
         self._gains = np.asarray(self.params.drive_gain_nm_per_a, dtype=float)
         self._rng = np.random.default_rng(0)
         self._pending: deque[np.ndarray] = deque()
@@ -242,9 +248,11 @@ class KR5Interface:
     def after_substep(self, model: object, data: object) -> None:
         """Accumulate the 1 kHz F/T sample of the physics step just taken (for the mean)."""
         del model, data  # the world's own
-        d = self.world.data
-        self._ft_sum[:3] += d.sensordata[self._force_adr : self._force_adr + 3]
-        self._ft_sum[3:] += d.sensordata[self._torque_adr : self._torque_adr + 3]
+        if self._ft_contiguous:
+            adr = self._force_adr
+            self._ft_sum += self.world.data.sensordata[adr : adr + 6]
+        else:
+            self._ft_sum += self.world.data.sensordata[self._ft_index]
         self._ft_count += 1
 
     def read(self) -> KR5Readings:

@@ -57,12 +57,35 @@ class RobotMasses:
         return iso_ts15066.robot_effective_mass_kg(self.moving_mass_kg, self.payload_kg)
 
 
+SLEEP_TOLERANCE = 1e-4
+"""Velocity below which MuJoCo may put a resting human segment to sleep (m/s, rad/s times
+the dof's length scale): a tenth of MuJoCo's default, so a segment sleeps only when it has
+settled (an estimate; ``assets/human/README.md`` gives the measured effect)."""
+
+
 class World:
     """One MuJoCo model and its data, built from a robot scene.
+
+    Sleeping humans (``sleep=True``, what the envs use). A person at rest out of reach
+    costs as much physics as one at work: 9 free segments, each held by a 6-row weld to its
+    mocap target, about 60 % of a KR5 physics step. With MuJoCo's body sleeping enabled, a
+    human segment whose velocity has stayed below :data:`SLEEP_TOLERANCE` for
+    ``mujoco.mjMINAWAKE`` steps is put to sleep by MuJoCo (its velocity zeroed, its dynamics
+    skipped). A weld to a mocap body would wake it at the next step, so ``World.step``
+    deactivates the weld of a sleeping segment (it carries no force at rest: gravity is
+    compensated and the segment sits on its target) and reactivates it when the segment
+    wakes. A segment wakes (a) by MuJoCo, when an awake body (the robot) touches it, or when
+    ``qvel``/``xfrc_applied`` of it are written; (b) by ``World.step``, when its mocap
+    target or its ``qpos`` changed since it fell asleep (its ``qvel`` is then nudged by
+    ``mujoco.mjMINVAL``, MuJoCo's own wake-on-perturbation). With sleep, advance the
+    physics through :meth:`step` (a bare ``mj_step`` would not wake a segment whose target
+    moved); :meth:`wake_all` restores every weld. The robot never sleeps (actuated trees
+    are excluded by MuJoCo).
 
     Args:
         robot: ``"kr5"`` or ``"lwr4"`` (the scene under ``phri_envs/assets``).
         scene_path: another scene file instead of the shipped one.
+        sleep: let resting human segments sleep (above).
 
     Attributes:
         model, data: the MuJoCo model and data.
@@ -72,7 +95,8 @@ class World:
         masses: the robot's moving mass and payload.
     """
 
-    def __init__(self, robot: str, scene_path: str | Path | None = None) -> None:
+    def __init__(self, robot: str, scene_path: str | Path | None = None,
+                 sleep: bool = False) -> None:
         if robot not in SCENE_FILES:
             raise ValueError(f"robot: unknown {robot!r}; valid choices: {sorted(SCENE_FILES)}")
         path = Path(scene_path) if scene_path is not None else asset_path(SCENE_FILES[robot])
@@ -105,12 +129,16 @@ class World:
                 if collides[i] and self.model.geom_bodyid[i] in robot_bodies
             ]
         )
+        self.sleep = sleep
+        self._init_sleep()
 
     # -- lifecycle ----------------------------------------------------------------------
 
     def reset(self) -> None:
         """Reset to the ``home`` keyframe (robot) and the humans' rest poses."""
         mujoco.mj_resetDataKeyframe(self.model, self.data, self.home_key)
+        self._asleep[:] = False  # the reset wakes every tree and restores every weld
+        self._n_awake = -1
         mujoco.mj_forward(self.model, self.data)
 
     def step(
@@ -126,12 +154,102 @@ class World:
                 that need the 1 kHz signal (contact ground truth); they must not write to
                 ``data``. Without one the steps run in a single MuJoCo call.
         """
-        if after_substep is None:
-            mujoco.mj_step(self.model, self.data, nstep=n_substeps)
+        model, data = self.model, self.data
+        if not self.sleep:
+            if after_substep is None:
+                mujoco.mj_step(model, data, nstep=n_substeps)
+                return
+            for _ in range(n_substeps):
+                mujoco.mj_step(model, data)
+                after_substep(model, data)
             return
+        self.prepare_physics()
         for _ in range(n_substeps):
-            mujoco.mj_step(self.model, self.data)
-            after_substep(self.model, self.data)
+            mujoco.mj_step(model, data)
+            if data.ncon or data.ntree_awake != self._n_awake:
+                self._sync_sleep()
+            if after_substep is not None:
+                after_substep(model, data)
+
+    def __setstate__(self, state: dict) -> None:
+        """Unpickle, then restore the sleep counters ``MjData``'s pickle drops."""
+        self.__dict__.update(state)
+        restore_sleep_counters(self.model, self.data)
+
+    # -- sleeping humans (class docstring) -------------------------------------------------
+
+    def _init_sleep(self) -> None:
+        m = self.model
+        welds = [
+            i for i in range(m.neq)
+            if m.eq_type[i] == mujoco.mjtEq.mjEQ_WELD
+            and m.eq_objtype[i] == mujoco.mjtObj.mjOBJ_BODY
+            and m.body_mocapid[m.eq_obj2id[i]] >= 0
+            and m.body_treeid[m.eq_obj1id[i]] >= 0
+            and m.body_dofnum[m.eq_obj1id[i]] == 6
+        ]
+        segments = m.eq_obj1id[welds]
+        self._weld_eq = np.array(welds, dtype=np.int64)
+        self._weld_tree = m.body_treeid[segments].astype(np.int64)
+        self._weld_mocap = m.body_mocapid[m.eq_obj2id[welds]].astype(np.int64)
+        self._weld_dof = m.body_dofadr[segments].astype(np.int64)
+        qpos_adr = m.jnt_qposadr[m.body_jntadr[segments]]
+        self._weld_qpos = (qpos_adr[:, None] + np.arange(7)).astype(np.int64)
+        self._asleep = np.zeros(len(welds), dtype=bool)
+        self._anchor = np.zeros((len(welds), 14))
+        self._n_awake = -1
+        if self.sleep:
+            m.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_SLEEP
+            m.opt.sleep_tolerance = SLEEP_TOLERANCE
+
+    def _weld_state(self, rows: np.ndarray) -> np.ndarray:
+        """Mocap target pose and segment qpos of the given welds, one row of 14 each."""
+        d = self.data
+        mocap = self._weld_mocap[rows]
+        return np.hstack([d.mocap_pos[mocap], d.mocap_quat[mocap],
+                          d.qpos[self._weld_qpos[rows]]])
+
+    def _sync_sleep(self) -> None:
+        """Welds off for the segments MuJoCo put to sleep, on for those it woke."""
+        d = self.data
+        self._n_awake = d.ntree_awake
+        asleep = d.tree_asleep[self._weld_tree] >= 0
+        changed = asleep != self._asleep
+        if not changed.any():
+            return
+        fell = np.flatnonzero(changed & asleep)
+        if fell.size:
+            self._anchor[fell] = self._weld_state(fell)
+        d.eq_active[self._weld_eq[changed]] = ~asleep[changed]
+        self._asleep = asleep
+
+    def prepare_physics(self) -> None:
+        """Wake the sleeping segments whose target or pose changed (``step`` calls it)."""
+        if not self.sleep:
+            return
+        self._sync_sleep()
+        rows = np.flatnonzero(self._asleep)
+        if not rows.size:
+            return
+        moved = np.any(self._weld_state(rows) != self._anchor[rows], axis=1)
+        if not moved.any():
+            return
+        wake = rows[moved]
+        d = self.data
+        d.eq_active[self._weld_eq[wake]] = 1
+        # MuJoCo wakes a sleeping tree whose velocity is not exactly zero.
+        d.qvel[self._weld_dof[wake]] = mujoco.mjMINVAL
+        self._asleep[wake] = False
+        self._n_awake = -1
+
+    def wake_all(self) -> None:
+        """Every weld on, every sleeping segment nudged awake (before a bare ``mj_step``)."""
+        rows = np.flatnonzero(self._asleep)
+        if rows.size:
+            self.data.eq_active[self._weld_eq[rows]] = 1
+            self.data.qvel[self._weld_dof[rows]] = mujoco.mjMINVAL
+            self._asleep[rows] = False
+            self._n_awake = -1
 
     @property
     def timestep_s(self) -> float:
@@ -165,11 +283,10 @@ class World:
 
     def warnings(self) -> dict[str, int]:
         """MuJoCo warnings raised so far, by warning type name (empty when there are none)."""
-        return {
-            mujoco.mjtWarning(i).name: int(w.number)
-            for i, w in enumerate(self.data.warning)
-            if w.number > 0
-        }
+        numbers = self.data.warning.number  # one array read: iterating the structs is slow
+        if not numbers.any():
+            return {}
+        return {mujoco.mjtWarning(i).name: int(n) for i, n in enumerate(numbers) if n > 0}
 
     # -- construction -------------------------------------------------------------------
 
@@ -200,6 +317,25 @@ class World:
             region = iso_ts15066.BODY_REGIONS[iso_ts15066.region_of_geom(name)]
             mu = iso_ts15066.reduced_mass_kg(region.effective_mass_kg, m_r)
             self.model.geom_solref[i] = contact_solref(region, mu)
+
+
+def restore_sleep_counters(model: mujoco.MjModel, data: mujoco.MjData) -> None:
+    """Recompute ``ntree_awake``, ``nbody_awake``, ``nparent_awake`` and ``nv_awake`` from
+    the sleep arrays (``tree_awake``, ``body_awake``).
+
+    MuJoCo 4.0.1's ``MjData`` pickle keeps the arrays but not these counts, and a copy with
+    the counts of a fully awake model but sleeping trees would step differently from the
+    original (``tests/test_determinism.py``).
+    """
+    asleep = int(mujoco.mjtSleepState.mjS_ASLEEP)
+    awake = int(mujoco.mjtSleepState.mjS_AWAKE)
+    body_awake = data.body_awake
+    data.ntree_awake = int(np.count_nonzero(data.tree_awake))
+    data.nbody_awake = int(np.count_nonzero(body_awake != asleep))
+    data.nparent_awake = int(np.count_nonzero(body_awake[model.body_parentid[1:]] != asleep))
+    dof_body = model.dof_bodyid
+    data.nv_awake = int(np.count_nonzero(
+        (model.body_treeid[dof_body] >= 0) & (body_awake[dof_body] == awake)))
 
 
 def _has_body(model: mujoco.MjModel, name: str) -> bool:
