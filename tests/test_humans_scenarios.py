@@ -178,6 +178,11 @@ def test_kr5_paper_follows_mariotti_et_al_timeline() -> None:
     assert runner.intent_of(1, 71.0) == "accidental" and runner.intent_of(0, 71.0) == "intentional"
     assert runner.intent_of(0, 5.0) == "none" and runner.contact_intent(0, 5.0) == "accidental"
     assert runner.contact_intent(0, 17.0) == "intentional"
+    # During the push only the pushing hand on the end effector is intentional.
+    assert runner.contact_intent(0, 17.0, "human0/hand_right", "tool") == "intentional"
+    assert runner.contact_intent(0, 17.0, "human0/upper_arm_right", "link5") == "accidental"
+    assert runner.contact_intent(0, 17.0, "human0/hand_right", "link4") == "accidental"
+    assert runner.contact_intent(1, 71.0, "human1/hand_right", "tool") == "accidental"
 
 
 def test_lwr4_paper_walks_in_blocks_the_path_and_releases() -> None:

@@ -34,7 +34,7 @@ ROBOT_BODIES = {"kr5": {"base", "link1", "link2", "link3", "link4", "link5", "li
                 "lwr4": {"base", *(f"link{i}" for i in range(1, 8)), "tool"}}
 
 
-def _intent(human: int, t_s: float) -> str:
+def _intent(human: int, t_s: float, segment: str, robot_body: str) -> str:
     """The scenario's labels: human 0 means to touch between 0.1 s and 0.5 s."""
     return "intentional" if human == 0 and 0.1 <= t_s < 0.5 else "none"
 
@@ -179,8 +179,8 @@ def test_same_state_same_info() -> None:
 
 def test_intent_labels_are_validated() -> None:
     world = World("kr5")
-    metrics = SafetyMetrics(world.model, intent_of=lambda human, t: "maybe")
+    metrics = SafetyMetrics(world.model, intent_of=lambda human, t, segment, body: "maybe")
     with pytest.raises(ValueError, match="intent_of"):
-        metrics._intent(0, 0.0)
+        metrics._intent(0, 0.0, "human0/hand_right", "tool")
     unlabelled = SafetyMetrics(world.model)
-    assert unlabelled._intent(0, 0.0) == "accidental"
+    assert unlabelled._intent(0, 0.0, "human0/hand_right", "tool") == "accidental"

@@ -35,7 +35,7 @@ from phri_envs.humans.behaviours import (
     make_runtime,
 )
 from phri_envs.humans.body import HumanDriver, HumanHandles
-from phri_envs.humans.robot_view import RobotView
+from phri_envs.humans.robot_view import ContactReading, RobotView
 
 CONTACT_CLASSES: tuple[str, ...] = (
     "none",
@@ -181,6 +181,9 @@ class _Person:
     touched: dict[str, bool] = field(default_factory=lambda: {"left": False, "right": False})
     touched_any: bool = False
     bodies_since: set[str] = field(default_factory=set)
+    hand_ee_bodies_since: dict[str, set[str]] = field(
+        default_factory=lambda: {"left": set(), "right": set()}
+    )
 
 
 class ScenarioRunner:
@@ -284,17 +287,13 @@ class ScenarioRunner:
             touched = {
                 side: person.touched[side] or reading.hand_active[side] for side in person.touched
             }
-            self._record_contact(
-                person,
-                t_s,
-                reading.active or person.touched_any,
-                reading.bodies | person.bodies_since,
-            )
+            self._record_contact(person, t_s, reading)
             step = StepInput(data, t_s, dt_s, reading, touched)
             self._advance(k, person, step)
             person.touched = {side: False for side in person.touched}
             person.touched_any = False
             person.bodies_since = set()
+            person.hand_ee_bodies_since = {side: set() for side in person.hand_ee_bodies_since}
 
     def after_substep(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         """Observe contacts at the physics rate (optional; pass to ``World.step``).
@@ -312,10 +311,13 @@ class ScenarioRunner:
             for i in np.flatnonzero(mask):
                 person = self._people[int(self._human_of_geom[a[i]])]
                 person.touched_any = True
-                person.bodies_since.add(model.body(int(model.geom_bodyid[b[i]])).name)
+                body = model.body(int(model.geom_bodyid[b[i]])).name
+                person.bodies_since.add(body)
                 for side, g in person.handles.hand_geom.items():
                     if int(a[i]) == g:
                         person.touched[side] = True
+                        if body in _EE_BODIES:
+                            person.hand_ee_bodies_since[side].add(body)
 
     # -- ground truth -------------------------------------------------------------------------
 
@@ -329,11 +331,25 @@ class ScenarioRunner:
         record = self._record_at(human, t_s)
         return "none" if record is None else record.event.intent
 
-    def contact_intent(self, human: int, t_s: float) -> str:
-        """Intent of a contact with ``human`` at ``t_s``: "intentional" during a soft push,
-        "accidental" otherwise (for an env's ``info["contact_intent"]`` when a contact exists).
+    def contact_intent(self, human: int, t_s: float, segment: str | None = None,
+                       robot_body: str | None = None) -> str:
+        """Intent of a contact with ``human`` at ``t_s`` (for ``SafetyMetrics.intent_of``).
+
+        "intentional" only for what a soft push intends: the pushing hand (segment
+        ``human<k>/hand_<side>``) on the end effector (``tool`` or ``mini45``). Anything
+        else is "accidental", during a soft push too: an elbow that meets link 5 while the
+        hand reaches for the handle is a collision, not guidance. ``segment`` and
+        ``robot_body`` left out: the person's intent alone.
         """
-        return "intentional" if self.intent_of(human, t_s) == "intentional" else "accidental"
+        record = self._record_at(human, t_s)
+        if record is None or record.event.intent != "intentional":
+            return "accidental"
+        hand = getattr(record.event, "hand", None)
+        if segment is not None and hand is not None and not segment.endswith(f"/hand_{hand}"):
+            return "accidental"
+        if robot_body is not None and robot_body not in _EE_BODIES:
+            return "accidental"
+        return "intentional"
 
     def labels(self) -> list[EventLabel]:
         """Ground truth of every event, in the scenario's order (a snapshot)."""
@@ -393,11 +409,26 @@ class ScenarioRunner:
         person.current = None
         person.current_record = None
 
-    def _record_contact(
-        self, person: _Person, t_s: float, active: bool, bodies: set[str] | frozenset[str]
-    ) -> None:
+    def _record_contact(self, person: _Person, t_s: float, reading: ContactReading) -> None:
+        """Attribute the last control step's contacts to the person's current event.
+
+        A soft push's contact is its hand on the end effector only (see
+        :meth:`contact_intent`); any contact counts for the other events.
+        """
         record = person.current_record
-        if record is None or not active:
+        if record is None:
+            return
+        bodies: set[str] | frozenset[str]
+        if isinstance(record.event, SoftPush):
+            side = record.event.hand
+            bodies = set(person.hand_ee_bodies_since[side])
+            if reading.hand_active[side]:
+                bodies |= reading.bodies & _EE_BODIES
+            active = bool(bodies)
+        else:
+            active = reading.active or person.touched_any
+            bodies = reading.bodies | person.bodies_since
+        if not active:
             return
         # A contact seen now happened during the last control step (or now).
         if record.contact_start_s is None:

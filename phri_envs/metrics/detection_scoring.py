@@ -11,9 +11,12 @@ Contact classes (DESIGN.md's ``detection`` names):
 
 Ground truth: one contact per scenario event that touched the robot (the event's label:
 its first contact and its contact class, ``humans.scenario.EventLabel``), plus every contact
-event of the simulator that no label covers (the robot running into a person who was not
-acting, for instance). A push that breaks and remakes contact while it lasts is one
-interaction, as a strike's bounce is one collision.
+event of the simulator that no label of the same person and intent covers (the robot
+running into a person who was not acting; an elbow meeting the wrist while the hand reaches
+for the handle: only the pushing hand on the end effector is intentional,
+``humans.scenario.ScenarioRunner.contact_intent``). Such an accidental contact inside any
+soft push's contact interval is a collision during collaboration. A push that breaks and
+remakes contact while it lasts is one interaction, as a strike's bounce is one collision.
 
 Rule (documented in docs and the env docstrings): a detection at time t names a class; it
 is a true positive when a ground-truth contact of that class began in
@@ -30,6 +33,7 @@ detector is expected to name it once.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 
@@ -117,6 +121,13 @@ def ground_truth_from_labels(
 ) -> list[GroundTruthContact]:
     """The module's ground truth: labelled contacts, plus contacts no label covers.
 
+    A contact event is covered by a label of the same person and the same intent whose
+    contact interval it falls in (within ``margin_s``): a strike's bounces are the strike.
+    An accidental event within an intentional label (an elbow meeting the wrist while the
+    hand reaches for the handle, a forearm sliding onto the wrist when the hand slips off)
+    is a collision of its own; inside any person's soft-push contact interval it is a
+    collision during collaboration.
+
     Args:
         labels: ``humans.scenario.EventLabel`` objects (or anything with ``human``,
             ``intent``, ``contact_class``, ``contact_start_s``, ``contact_end_s``,
@@ -126,7 +137,8 @@ def ground_truth_from_labels(
             contact interval belongs to the label.
     """
     truth: list[GroundTruthContact] = []
-    windows: list[tuple[int, float, float]] = []
+    windows: list[tuple[int, str, float, float]] = []
+    collaborations: list[tuple[float, float]] = []
     for label in labels:
         start = getattr(label, "contact_start_s", None)
         if start is None or getattr(label, "contact_class", "none") == "none":
@@ -138,11 +150,20 @@ def ground_truth_from_labels(
             robot_body=bodies[0] if bodies else "none", human=int(label.human),
             label_class=str(label.contact_class),
         ))
-        windows.append((int(label.human), float(start) - margin_s, float(end) + margin_s))
+        windows.append((int(label.human), str(label.intent), float(start) - margin_s,
+                        float(end) + margin_s))
+        if label.contact_class == "intentional_contact":
+            collaborations.append((float(start), float(end)))
     for event in contact_events:
-        covered = any(h == event.human and lo <= event.onset_s <= hi for h, lo, hi in windows)
-        if not covered:
-            truth.append(event)
+        covered = any(h == event.human and intent == event.intent and lo <= event.onset_s <= hi
+                      for h, intent, lo, hi in windows)
+        if covered:
+            continue
+        if event.intent == "accidental" and any(
+            lo <= event.onset_s <= hi for lo, hi in collaborations
+        ):
+            event = dataclasses.replace(event, during_collaboration=True)
+        truth.append(event)
     return truth
 
 

@@ -5,7 +5,7 @@
 fills every key of DESIGN.md's info table at every step, units in the names. An env wires
 it as::
 
-    metrics = SafetyMetrics(model, intent_of=scenario.intent_of)      # once
+    metrics = SafetyMetrics(model, intent_of=runner.contact_intent)   # once
     metrics.reset(model, data, intent_of=...)                          # in reset()
     world.step(frame_skip, after_substep=metrics.after_substep)        # in step()
     info.update(metrics.end_step(model, data, desired_flange_pos_m=target,
@@ -15,7 +15,9 @@ Keys (:data:`INFO_KEYS`; every one at every step, Python ``bool``/``float``/``st
 
 - ``contact_active``: a robot-human pair carries force at the step's last physics step.
 - ``contact_intent``: of the human in the step's largest contact, at the step's end:
-  ``intent_of(human, t_s)`` ("intentional" or "accidental"); a contact for which the
+  ``intent_of(human, t_s, segment, robot_body)`` ("intentional" or "accidental": for a
+  scenario, ``ScenarioRunner.contact_intent``, intentional only for a soft push's hand on the
+  end effector); a contact for which the
   scenario declares no intent ("none", or no ``intent_of``) is unplanned, hence
   "accidental". "none" when no contact occurred during the step.
 - ``contact_region``, ``contact_robot_body``: of the step's largest contact, or "none".
@@ -105,8 +107,10 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-#: ``intent_of(human_index, t_s)`` -> "intentional" | "accidental" | "none".
-IntentOf = Callable[[int, float], str]
+#: ``intent_of(human_index, t_s, segment, robot_body)`` -> "intentional" | "accidental" |
+#: "none": the intent of a contact between that human's ``segment`` (``human0/hand_right``)
+#: and that robot body at ``t_s`` (``ScenarioRunner.contact_intent``).
+IntentOf = Callable[[int, float, str, str], str]
 
 INTENTS: tuple[str, ...] = ("none", "intentional", "accidental")
 """Values of ``contact_intent``."""
@@ -323,7 +327,8 @@ class SafetyMetrics:
                 r.intent == "intentional" and not r.event.ended
                 for r in self._records.values()
             )
-            record = _EventRecord(event=event, intent=self._intent(event.human, event.onset_time_s))
+            record = _EventRecord(event=event, intent=self._intent(
+                event.human, event.onset_time_s, event.segment, event.robot_body))
             self._records[event.event_id] = record
             started.append(
                 {
@@ -361,7 +366,7 @@ class SafetyMetrics:
 
         intent = "none"
         if contacts.human >= 0:
-            intent = self._intent(contacts.human, t)
+            intent = self._intent(contacts.human, t, contacts.segment, contacts.robot_body)
         weights = self.config.cost_weights
         iso_violation = contacts.iso_force_ratio > 1.0
         cost_terms = {
@@ -393,11 +398,12 @@ class SafetyMetrics:
         self.begin_step()
         return info
 
-    def _intent(self, human: int, t_s: float) -> str:
-        """Ground-truth intent of a contact by ``human`` at ``t_s`` (unplanned: accidental)."""
+    def _intent(self, human: int, t_s: float, segment: str, robot_body: str) -> str:
+        """Ground-truth intent of a contact by ``human``'s ``segment`` with ``robot_body`` at
+        ``t_s`` (unplanned: accidental)."""
         if self.intent_of is None:
             return "accidental"
-        label = self.intent_of(human, t_s)
+        label = self.intent_of(human, t_s, segment, robot_body)
         if label not in INTENTS:
             raise ValueError(f"intent_of returned {label!r}; valid choices: {INTENTS}")
         return "accidental" if label == "none" else label
