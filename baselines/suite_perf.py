@@ -1,7 +1,8 @@
 """phri-bench suite "perf": the speed benchmarks of ``phri_envs.bench`` side by side, one run.
 
 - env speed: ``phri_envs.bench.env_perf`` (steps per second per env and the ratio to raw
-  physics), when that module exists;
+  physics, CPU time, the KR5 supervisor's compute per cycle; the issues' targets beside),
+  when that module exists;
 - interface overhead: ``phri_envs.bench.interface_perf`` (RSI / FRI emulation per control
   cycle against ``mj_step`` of the same simulated time; target <= 1);
 - metrics cost: ``phri_envs.bench.metrics_perf`` (contact metrics and the whole safety info
@@ -12,16 +13,15 @@
 
 Everything runs in this one process, one benchmark after the other (``options.workers`` is
 not used: parallel timings would compete for the cores), with fewer repetitions when quick.
-Times are wall-clock (``time.perf_counter``) as each module measures them; compare the
-ratios and shares, which are taken inside one run under the same load, rather than the raw
-microseconds between machines. Rows are long-format: ``section``, ``subject``, ``case``,
-``quantity``, ``value``, ``unit``, ``target``.
+Times are as each module measures them (env speeds in CPU time, the others wall-clock);
+compare the ratios and shares, which are taken inside one run under the same load, rather
+than the raw microseconds between machines. Rows are long-format: ``section``, ``subject``,
+``case``, ``quantity``, ``value``, ``unit``, ``target``.
 """
 
 from __future__ import annotations
 
 import importlib
-import inspect
 import math
 from typing import Any
 
@@ -29,8 +29,10 @@ from phri_envs.bench.suite import SuiteOptions, SuiteResult
 
 #: Repetitions per benchmark: quick, full.
 SIZES = {
-    True: {"cycles": 400, "steps": 100, "block": 20, "repeats": 20, "states": 300},
-    False: {"cycles": 2000, "steps": 400, "block": 20, "repeats": 100, "states": 1000},
+    True: {"env_steps": 500, "cycles": 400, "steps": 100, "block": 20, "repeats": 20,
+           "states": 300},
+    False: {"env_steps": 3000, "cycles": 2000, "steps": 400, "block": 20, "repeats": 100,
+            "states": 1000},
 }
 
 
@@ -40,28 +42,34 @@ def _row(section: str, subject: str, case: str, quantity: str, value: float, uni
             "value": float(value), "unit": unit, "target": target}
 
 
-def _env_rows(quick: bool) -> tuple[list[dict[str, Any]], str]:
+def _env_rows(n: dict[str, int]) -> tuple[list[dict[str, Any]], str, str]:
+    """Long rows of ``env_perf.rows``, its own Markdown table, and a note when unavailable."""
     try:
         env_perf = importlib.import_module("phri_envs.bench.env_perf")
     except ModuleNotFoundError as error:
         if error.name != "phri_envs.bench.env_perf":
             raise
-        return [], "unavailable (no module phri_envs.bench.env_perf)"
-    fn = getattr(env_perf, "measure", None)
-    if fn is None:
-        return [], "unavailable (phri_envs.bench.env_perf has no measure())"
-    accepted = inspect.signature(fn).parameters
-    raw = fn(**({"quick": quick} if "quick" in accepted else {}))
+        return [], "", "no module phri_envs.bench.env_perf"
+    if not hasattr(env_perf, "rows"):
+        return [], "", "phri_envs.bench.env_perf has no rows()"
+    raw = env_perf.rows(steps=n["env_steps"])
+    table = env_perf.format_table(raw) if hasattr(env_perf, "format_table") else ""
     rows = []
     for r in raw:
-        r = dict(r)
-        subject = str(r.pop("env", r.pop("env_id", r.pop("subject", ""))))
-        case = str(r.pop("case", r.pop("wrapper", "")))
+        targets = {"steps_per_s_cpu": r.get("target_steps_per_s"),
+                   "env_over_physics_cpu": r.get("target_env_over_physics"),
+                   "supervisor_median_us_cpu": r.get("target_supervisor_us")}
         for key, value in r.items():
+            if key.startswith("target_") or key in ("case", "env_id", "issue"):
+                continue
             if isinstance(value, (int, float)) and not isinstance(value, bool):
-                unit = key.rsplit("_", 1)[-1] if "_" in key else ""
-                rows.append(_row("env", subject, case, key, value, unit))
-    return rows, ""
+                target = targets.get(key)
+                sign = "<=" if key in ("env_over_physics_cpu", "supervisor_median_us_cpu") \
+                    else ">="
+                rows.append(_row("env", str(r.get("case", r.get("env_id", ""))),
+                                 str(r.get("env_id", "")), key, value, "",
+                                 f"{sign} {target:g}" if target else ""))
+    return rows, table, ""
 
 
 def _interface_rows(n: dict[str, int]) -> list[dict[str, Any]]:
@@ -140,35 +148,28 @@ def _table(rows: list[dict[str, Any]]) -> list[str]:
 def run(options: SuiteOptions) -> SuiteResult:
     """Run the benchmarks (see the module docstring)."""
     n = SIZES[options.quick]
-    env_rows, env_note = _env_rows(options.quick)
-    sections = [
-        ("env", "Env steps per second and the ratio to raw physics (`env_perf`)", env_rows),
-        ("interface", "Robot interface overhead per control cycle (`interface_perf`)",
-         _interface_rows(n)),
-        ("metrics", "Ground-truth metrics against the physics of a control step "
-         "(`metrics_perf`)", None),
-        ("energy_qp", f"Energy QP per backend, {n['states']} random LWR4 states (`qp_perf`)",
-         _qp_rows(n)),
-    ]
+    env_rows, env_table, env_note = _env_rows(n)
+    interface_rows = _interface_rows(n)
     metrics_rows = _metrics_rows(n)
+    qp_rows = _qp_rows(n)
     md = ["## perf: speed, side by side in one run", "",
-          f"Wall-clock timings (`time.perf_counter`) in one process, "
-          f"{'quick' if options.quick else 'full'} sizes {n}; the ratios and shares are the "
-          "figures to compare between machines.", ""]
-    rows: list[dict[str, Any]] = []
-    for key, title, section_rows in sections:
-        md += [f"### {title}", ""]
-        if key == "metrics":
-            contact = [r for r in metrics_rows if r["section"] == "metrics"]
-            depth = [r for r in metrics_rows if r["section"] == "depth_pipeline"]
-            md += [*_table(contact), "", "Depth pipeline, three sensors, per capture:", ""]
-            md += [*_table(depth), ""]
-            rows += metrics_rows
-            continue
-        if not section_rows:
-            md += [f"Unavailable in this run: {env_note or 'no rows'}.", ""]
-            continue
-        md += [*_table(section_rows), ""]
-        rows += section_rows
+          "One process, one benchmark after the other, "
+          f"{'quick' if options.quick else 'full'} sizes {n}. The env speeds are CPU time "
+          "(`time.process_time`, as `env_perf` measures them); the interface, metrics and QP "
+          "timings wall-clock (`time.perf_counter`, as their modules measure them). The "
+          "ratios and shares, taken inside one run under the same load, are the figures to "
+          "compare between machines.", "",
+          "### Env steps per second and the ratio to raw physics (`env_perf`)", ""]
+    md += [env_table or f"Unavailable in this run: {env_note}.", ""]
+    md += ["### Robot interface overhead per control cycle (`interface_perf`)", "",
+           *_table(interface_rows), ""]
+    contact = [r for r in metrics_rows if r["section"] == "metrics"]
+    depth = [r for r in metrics_rows if r["section"] == "depth_pipeline"]
+    md += ["### Ground-truth metrics against the physics of a control step (`metrics_perf`)",
+           "", *_table(contact), "", "Depth pipeline, three sensors, per capture:", "",
+           *_table(depth), ""]
+    md += [f"### Energy QP per backend, {n['states']} random LWR4 states (`qp_perf`)", "",
+           *_table(qp_rows), ""]
+    rows = env_rows + interface_rows + metrics_rows + qp_rows
     return SuiteResult(name="perf", rows=rows, summary_md="\n".join(md),
                        data={"sizes": n, "env_perf": env_note or "ok"})
