@@ -98,3 +98,18 @@ def test_named_unavailable_suite_is_reported_not_a_crash(monkeypatch: pytest.Mon
     assert code == 1
     assert (tmp_path / "good.csv").exists()
     assert "| missing | unavailable |" in (tmp_path / "summary.md").read_text()
+
+
+def test_a_suite_out_of_the_quick_default_runs_only_when_named(
+        monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    monkeypatch.setenv("PHRI_BENCH_BAR", "0")
+    _fake_suite(monkeypatch, "good", _good)
+    _fake_suite(monkeypatch, "slow", _good)
+    sys.modules["baselines.suite_slow"].QUICK_DEFAULT = False  # type: ignore[attr-defined]
+    monkeypatch.setattr(cli, "discover_suites", lambda: ["good", "slow"])
+    monkeypatch.setattr(cli, "KNOWN_SUITES", ("good", "slow"))
+    assert cli.main(["--out", str(tmp_path / "a")]) == 0
+    assert not (tmp_path / "a" / "slow.csv").exists()
+    assert "| slow | skipped |" in (tmp_path / "a" / "summary.md").read_text()
+    assert cli.main(["--suite", "slow", "--out", str(tmp_path / "b")]) == 0
+    assert (tmp_path / "b" / "slow.csv").exists()

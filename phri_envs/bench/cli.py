@@ -60,7 +60,7 @@ class SuiteOutcome:
     """What happened to one selected suite."""
 
     name: str
-    status: str  # "ok", "failed", "unavailable"
+    status: str  # "ok", "failed", "unavailable", "skipped"
     wall_s: float = 0.0
     cpu_s: float = 0.0
     message: str = ""
@@ -338,6 +338,8 @@ def main(argv: list[str] | None = None) -> int:
             outcomes.append(SuiteOutcome(name, "unavailable", message=message))
             continue
         if not args.suite and not getattr(module, "QUICK_DEFAULT", True):
+            outcomes.append(SuiteOutcome(name, "skipped", message="not in the default "
+                                         f"selection; run it with --suite {name}"))
             continue
         suite_dir = out / name
         suite_dir.mkdir(exist_ok=True)
@@ -356,7 +358,7 @@ def main(argv: list[str] | None = None) -> int:
     options = SuiteOptions(quick=not args.full, seeds=seeds, workers=workers, out_dir=out)
     summary = write_outputs(outcomes, options, out, argv, time.perf_counter() - start)
     by_status = {status: [o.name for o in outcomes if o.status == status]
-                 for status in ("ok", "failed", "unavailable")}
+                 for status in ("ok", "failed", "unavailable", "skipped")}
     print(f"phri-bench: wrote {summary}; " + "; ".join(
         f"{status}: {', '.join(names)}" for status, names in by_status.items() if names))
     failed = by_status["failed"]
