@@ -93,7 +93,10 @@ def violations(qp: EnergyQP, s: State, r: EnergyQPResult) -> dict[str, float]:
     n = s.human.direction
     J_c = n @ J
     m_eq = equivalent_mass_kg(J_c, M)
-    v_next = J_c @ (s.q_dot + p.delta_t_s * q_ddot) + p.delta_t_s * n @ jdot_qdot
+    # b drifts over the step as the robot moves on (predict_bias_drift, to first order).
+    drift = PIN.bias_forces(s.q + p.delta_t_s * s.q_dot, s.q_dot) - PIN.bias_forces(s.q, s.q_dot)
+    v_next = (J_c @ (s.q_dot + p.delta_t_s * q_ddot) + p.delta_t_s * n @ jdot_qdot
+              - 0.5 * p.delta_t_s * J_c @ np.linalg.solve(M, drift))
     out = {
         "dynamics (13)": float(np.abs(M @ q_ddot + b - tau).max()),
         "position (14)": float(max((q_next - qp.q_max_rad).max(), (qp.q_min_rad - q_next).max())),
@@ -173,6 +176,63 @@ def test_model_terms_of_one_forward_pass_equal_robot_model_methods() -> None:
         np.testing.assert_allclose(
             jdot_qdot_e, PIN.frame_jdot_qdot(q, q_dot, "tool_tip")[:3], atol=1e-10
         )
+
+
+def test_point_c_terms_are_those_of_the_tool_point_nearest_the_sensed_human_point() -> None:
+    """A human point on the tool's axis beyond its tip: C is the tip (radius 0), n the axis,
+    and J_C, J_dot_C q_dot (from the flange's terms, eq. 2) equal the tool_tip frame's."""
+    qp = controller(energy_segment_radius_m=0.0)
+    rng = np.random.default_rng(12)
+    for _ in range(20):
+        q = rng.uniform(-2.0, 2.0, 7)
+        q_dot = rng.normal(0, 1.0, 7)
+        tip, rot = PIN.frame_pose(q, "tool_tip")
+        axis = rot[:, 2]
+        human = HumanSensing(0.2, rng.normal(size=3), point_m=tip + 0.2 * axis)
+        *_, J_e, jdot_qdot_e = qp._terms(q, q_dot)
+        n, J_c, a_c, point = qp._energy_point(human, q_dot, J_e, jdot_qdot_e)
+        np.testing.assert_allclose(point, tip, atol=1e-12)
+        np.testing.assert_allclose(n, axis, atol=1e-12)
+        np.testing.assert_allclose(J_c, PIN.frame_jacobian(q, "tool_tip")[:3], atol=1e-12)
+        np.testing.assert_allclose(a_c, PIN.frame_jdot_qdot(q, q_dot, "tool_tip")[:3],
+                                   atol=1e-10)
+    # Beside the tool: C on its surface (radius 0.025 m), n normal to the axis.
+    q = np.array(LWR4_HOME_Q_RAD)
+    flange, rot = PIN.frame_pose(q, "flange")
+    side = flange + 0.05 * rot[:, 2] + 0.3 * rot[:, 0]
+    qp = controller()
+    *_, J_e, jdot_qdot_e = qp._terms(q, np.zeros(7))
+    n, _, _, point = qp._energy_point(HumanSensing(0.275, [0.0, 0.0, 1.0], point_m=side),
+                                      np.zeros(7), J_e, jdot_qdot_e)
+    np.testing.assert_allclose(n, rot[:, 0], atol=1e-12)
+    np.testing.assert_allclose(point, flange + 0.05 * rot[:, 2] + 0.025 * rot[:, 0],
+                               atol=1e-12)
+
+
+def test_the_bound_of_eq_15_holds_at_point_c() -> None:
+    """With sensed human points, (15) bounds the tool point's energy toward them."""
+    qp = controller()
+    checked = 0
+    for s in random_states(60, seed=13):
+        x, rot = PIN.frame_pose(s.q, "flange")
+        point = x + 0.05 * rot[:, 2] + s.human.distance_m * s.human.direction
+        human = HumanSensing(s.human.distance_m, s.human.direction, point_m=point)
+        r = qp.solve(s.q, s.q_dot, s.x_des, s.v_des, s.a_des, human)
+        if r.status != "optimal":
+            continue
+        *_, J_e, jdot_qdot_e = qp._terms(s.q, s.q_dot)
+        n, J_c, a_c, _ = qp._energy_point(human, s.q_dot, J_e, jdot_qdot_e)
+        dt = qp.params.delta_t_s
+        M = PIN.mass_matrix(s.q)
+        drift = PIN.bias_forces(s.q + dt * s.q_dot, s.q_dot) - PIN.bias_forces(s.q, s.q_dot)
+        J_n = n @ J_c
+        v_next = (J_n @ (s.q_dot + dt * r.q_ddot_rad_s2) + dt * n @ a_c
+                  - 0.5 * dt * J_n @ np.linalg.solve(M, drift))
+        m_eq = equivalent_mass_kg(J_n, M)
+        assert 0.5 * m_eq * v_next**2 <= r.kinetic_energy_bound_j + TOL
+        assert r.kinetic_energy_next_j == pytest.approx(0.5 * m_eq * v_next**2, abs=1e-9)
+        checked += 1
+    assert checked > 40
 
 
 # -- the QP on random states --------------------------------------------------------------

@@ -50,7 +50,14 @@ Kinetic energy (15)
     With J at q_k instead (``predict_jdot_qdot=False``) the prediction misses the end
     effector's velocity-product acceleration J_dot q_dot: 0.5 m/s^2 with the elbow folding
     at 1.3 rad/s in the closed-loop tests, 8 mm/s per step, 7 % of the 0.11 m/s that E_c_safe
-    allows there.
+    allows there. The torque is held for the whole step while the robot moves on, so b(q,
+    q_dot) drifts (gravity and Coriolis torques change with q); to first order the mean
+    acceleration is q_ddot - M^-1 (b(q + q_dot delta_t, q_dot) - b) / 2, a constant shift
+    of v_{k+1} (``predict_bias_drift``, one more Pinocchio pass). Measured with
+    EnergyShield on the "paper" scenario (oracle, seed 0): the simulated energy at k+1
+    exceeded the bound by up to 11.1 % without it, 10.4 % with it (90th percentile 6.5 % ->
+    5.2 %); what remains is the change of the velocity-product terms with q_dot over the
+    step and the Coulomb friction the model lacks (tests/test_energy_closed_loop.py).
     The limit itself is taken at the distance the end effector can reach within the step,
     d - delta_t v_max(d), rather than at d_k (``limit_at_next_distance``): approaching,
     E_c_limit falls by K v delta_t per step, and the energy at k+1 is judged against the
@@ -218,6 +225,11 @@ class EnergyQPParams:
             n^T (J q_dot + delta_t (J q_ddot + J_dot q_dot)); False: the printed
             n^T J(q_k) (q_dot + delta_t q_ddot), which misses the end effector's
             velocity-product acceleration J_dot q_dot (module docstring).
+        predict_bias_drift: in v_{k+1} of (15), account for the drift of b(q, q_dot) over
+            the step under the held torque (the robot moves on: gravity and Coriolis
+            torques change), to first order: the mean acceleration over the step is
+            q_ddot - M^-1 (b(q + q_dot delta_t, q_dot) - b(q, q_dot)) / 2 (module
+            docstring). False: the printed constant-acceleration prediction.
         limit_at_next_distance: evaluate E_c_limit of (15) at d - delta_t v_max(d), the
             nearest the end effector can come during the step, instead of at d_k: the
             energy reached at k+1 then meets the limit at the distance where it is reached.
@@ -276,6 +288,7 @@ class EnergyQPParams:
     energy_constraints: bool = True
     bound_receding: bool = True
     predict_jdot_qdot: bool = True
+    predict_bias_drift: bool = True
     limit_at_next_distance: bool = True
     shield_metric: str = "kinetic"
     eps: float = 1e-5
@@ -617,6 +630,8 @@ class EnergyQP:
                                  f"{p.energy_frame!r}, got {p.energy_segment!r}")
             self._segment_fids = (a, b)
         self._zeros = np.zeros(n)
+        self._drift_data = robot_model.model.createData()
+        self._b_rigid = np.zeros(n)
         self._lower = np.tril_indices(n, -1)
         self._identity = np.eye(n)
         self._lambda2 = p.posture_damping_m**2 * np.eye(3)
@@ -738,7 +753,8 @@ class EnergyQP:
         J_c: FloatArray | None = None
         if human is not None:
             e_limit = kinetic_energy_limit_j(human.distance_m, p)
-            direction, J_e, jdot_qdot_e = self._energy_point(human, q_dot, J_e, jdot_qdot_e)
+            direction, J_e, jdot_qdot_e, _ = self._energy_point(human, q_dot, J_e,
+                                                                jdot_qdot_e)
             J_c = direction @ J_e
             inv_m = float(J_c @ Minv @ J_c)
             if inv_m > 1e-12:
@@ -749,6 +765,8 @@ class EnergyQP:
                 v_free = v_now
                 if p.predict_jdot_qdot:
                     v_free += p.delta_t_s * float(direction @ jdot_qdot_e)
+                if p.predict_bias_drift:
+                    v_free -= 0.5 * p.delta_t_s * float(J_c @ (Minv @ self._bias_drift(q, q_dot)))
                 if p.energy_constraints and math.isfinite(e_limit):
                     e_bound = e_limit
                     if p.limit_at_next_distance:
@@ -871,13 +889,15 @@ class EnergyQP:
         M[self._lower] = M.T[self._lower]
         pin.cholesky.decompose(m, d)
         Minv = np.array(pin.cholesky.computeMinv(m, d))
-        b = pin.nonLinearEffects(m, d, q, q_dot) + self.damping * q_dot
+        self._b_rigid = np.array(pin.nonLinearEffects(m, d, q, q_dot))
+        b = self._b_rigid + self.damping * q_dot
         return x, J, jdot_qdot, M, Minv, b, J_e, jdot_qdot_e
 
     def _energy_point(
         self, human: HumanSensing, q_dot: FloatArray, J_e: FloatArray, jdot_qdot_e: FloatArray
-    ) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """n, J_C and J_dot_C q_dot of eq. (2) at C, after :meth:`_terms` at this state.
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
+        """n, J_C, J_dot_C q_dot of eq. (2) and C (world; None: the energy frame's origin),
+        after :meth:`_terms` at this state.
 
         Without a sensed point (or an energy segment): the energy frame and the sensed
         direction. With one, P: C is the point of the segment's surface nearest P, n = (P -
@@ -886,7 +906,7 @@ class EnergyQP:
         w x (w x r), from the same forward pass.
         """
         if human.point_m is None or self._segment_fids is None:
-            return human.direction, J_e, jdot_qdot_e
+            return human.direction, J_e, jdot_qdot_e, None
         m, d = self._pin_model, self._pin_data
         a_fid, b_fid = self._segment_fids
         a = pin.updateFramePlacement(m, d, a_fid).translation
@@ -895,7 +915,7 @@ class EnergyQP:
         offset = human.point_m - axis_point
         gap = float(np.linalg.norm(offset))
         if gap < 1e-9:  # P on the axis: keep the sensed direction
-            return human.direction, J_e, jdot_qdot_e
+            return human.direction, J_e, jdot_qdot_e, None
         n = offset / gap
         point = axis_point + min(self.params.energy_segment_radius_m, gap) * n
         fid = self._energy_fid
@@ -907,7 +927,15 @@ class EnergyQP:
         J_point = J6[:3] + np.cross(J_w.T, r).T
         a_point = (np.asarray(acc.linear) + np.cross(acc.angular, r)
                    + np.cross(w, np.cross(w, r)))
-        return n, J_point, a_point
+        return n, J_point, a_point, point
+
+    def _bias_drift(self, q: FloatArray, q_dot: FloatArray) -> FloatArray:
+        """b(q + q_dot delta_t, q_dot) - b(q, q_dot) (N m), on a second Pinocchio Data (the
+        first one holds this state's terms); damping cancels."""
+        m, d = self._pin_model, self._drift_data
+        dt = self.params.delta_t_s
+        shifted = pin.nonLinearEffects(m, d, pin.integrate(m, q, q_dot * dt), q_dot)
+        return np.asarray(shifted) - self._b_rigid
 
     def _solve_qp(
         self, P: FloatArray, c: FloatArray, C: FloatArray, d: FloatArray, m_g: int,
