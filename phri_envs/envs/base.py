@@ -20,6 +20,7 @@ from __future__ import annotations
 import copy
 import os
 import sys
+import time
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -93,6 +94,7 @@ class PhriEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._width, self._height = width, height
         self._renderer: mujoco.Renderer | None = None
         self._viewer: Any = None
+        self._viewer_clock = (0.0, 0.0)  # (wall s, simulated s) when the viewer opened
         self.render_camera: int | str | mujoco.MjvCamera = -1
         self.render_scene_option = mujoco.MjvOption()
 
@@ -209,14 +211,22 @@ class PhriEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         return self._renderer.render()
 
     def _sync_viewer(self) -> None:
-        """Open MuJoCo's passive viewer on first use, then push the current state to it."""
+        """Open MuJoCo's passive viewer on first use, then push the current state to it,
+        waiting so that the simulation runs no faster than real time in the window."""
         if self._viewer is None:
             self._viewer = open_passive_viewer(self.model, self.data)
+            self._viewer_clock = (time.perf_counter(), float(self.data.time))
         if not self._viewer.is_running():
             return  # the user closed the window: keep simulating without it
         with self._viewer.lock():
             self._viewer.opt.flags[:] = self.render_scene_option.flags
         self._viewer.sync()
+        wall0, sim0 = self._viewer_clock
+        ahead_s = (float(self.data.time) - sim0) - (time.perf_counter() - wall0)
+        if ahead_s > 0:
+            time.sleep(min(ahead_s, 1.0))
+        elif ahead_s < -0.5:  # slower than real time: do not try to catch up later
+            self._viewer_clock = (time.perf_counter(), float(self.data.time))
 
     def close(self) -> None:
         """Release the renderer and close the viewer."""
