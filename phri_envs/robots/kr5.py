@@ -144,7 +144,29 @@ class KR5CommandReport:
 
 def _quantise(values: np.ndarray, quantum: float | np.ndarray) -> np.ndarray:
     q = np.asarray(quantum, dtype=float)
+    if q.ndim == 0:  # the same operations, without the masks' cost (bit for bit)
+        return np.round(values / q) * q if q > 0 else np.asarray(values, dtype=float).copy()
+    if np.all(q > 0):
+        return np.round(values / q) * q
     return np.where(q > 0, np.round(values / np.where(q > 0, q, 1.0)) * q, values)
+
+
+@dataclass(frozen=True)
+class _LatchConstants:
+    """The parameters :meth:`KR5Interface._latch` uses, as arrays (built once per params)."""
+
+    current_noise_std_a: np.ndarray
+    ft_noise_std: np.ndarray
+    ft_resolution: np.ndarray
+    ft_range: np.ndarray
+    ft_range_neg: np.ndarray
+
+    @classmethod
+    def of(cls, p: KR5InterfaceParams) -> _LatchConstants:
+        ft_range = np.asarray(p.ft_range, dtype=float)
+        return cls(np.asarray(p.current_noise_std_a, dtype=float),
+                   np.asarray(p.ft_noise_std, dtype=float),
+                   np.asarray(p.ft_resolution, dtype=float), ft_range, -ft_range)
 
 
 class KR5Interface:
@@ -172,13 +194,16 @@ class KR5Interface:
         self._act_adr = model.actuator_actadr[self._servo_ids]
         self._force_adr = model.sensor("ft_force").adr[0]
         self._torque_adr = model.sensor("ft_torque").adr[0]
-        # The six F/T readings as one slice of sensordata when the pair is contiguous (as in
-        # kr5.xml), else an index array: one NumPy operation per 1 kHz sample. (A slice,
-        # not a stored view: a view would not follow the data through a copy or pickle.)
+        # The six F/T readings as one view of sensordata when the pair is contiguous (as in
+        # kr5.xml), else an index array: one NumPy operation per 1 kHz sample. The view is
+        # not copied or pickled (it would not follow the data): rebuilt on first use.
         self._ft_contiguous = self._torque_adr == self._force_adr + 3
         self._ft_index = np.r_[self._force_adr : self._force_adr + 3,
                                self._torque_adr : self._torque_adr + 3]
+        self._ft_view: np.ndarray | None = None
         self._gains = np.asarray(self.params.drive_gain_nm_per_a, dtype=float)
+        self._constants: _LatchConstants | None = None
+        self._constants_of: KR5InterfaceParams | None = None
         self._rng = np.random.default_rng(0)
         self._pending: deque[np.ndarray] = deque()
         self._ft_bias = np.zeros(6)
@@ -191,6 +216,11 @@ class KR5Interface:
         tool = model.body("tool")
         self.tool_mass_kg = float(tool.mass[0])
         self.tool_com_in_sensor_m = tool.ipos - model.site("ft_sensor").pos
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        state["_ft_view"] = None  # a view of this data's sensordata, not of a copy's
+        return state
 
     @property
     def cycle_s(self) -> float:
@@ -248,11 +278,15 @@ class KR5Interface:
     def after_substep(self, model: object, data: object) -> None:
         """Accumulate the 1 kHz F/T sample of the physics step just taken (for the mean)."""
         del model, data  # the world's own
-        if self._ft_contiguous:
-            adr = self._force_adr
-            self._ft_sum += self.world.data.sensordata[adr : adr + 6]
-        else:
-            self._ft_sum += self.world.data.sensordata[self._ft_index]
+        view = self._ft_view
+        if view is None:
+            if not self._ft_contiguous:
+                self._ft_sum += self.world.data.sensordata[self._ft_index]
+                self._ft_count += 1
+                return
+            view = self._ft_view = self.world.data.sensordata[
+                self._force_adr : self._force_adr + 6]
+        self._ft_sum += view
         self._ft_count += 1
 
     def read(self) -> KR5Readings:
@@ -274,9 +308,13 @@ class KR5Interface:
     def _latch(self) -> KR5Readings:
         data = self.world.data
         p = self.params
+        c = self._constants
+        if c is None or self._constants_of is not p:
+            c = self._constants = _LatchConstants.of(p)
+            self._constants_of = p
         q = _quantise(data.qpos[self.world.qpos_adr], p.encoder_resolution_rad)
         torque = data.qfrc_actuator[self._dof]
-        current = torque / self._gains + self._rng.normal(0.0, p.current_noise_std_a)
+        current = torque / self._gains + self._rng.normal(0.0, c.current_noise_std_a)
         current_abs = np.abs(_quantise(current, p.current_quantum_a))
         if p.ft_sampling == "mean" and self._ft_count > 0:
             raw = self._ft_sum / self._ft_count
@@ -287,9 +325,8 @@ class KR5Interface:
             )
         self._ft_sum[:] = 0.0
         self._ft_count = 0
-        wrench = -raw + self._ft_bias + self._rng.normal(0.0, p.ft_noise_std)
-        wrench = np.clip(_quantise(wrench, np.asarray(p.ft_resolution)), -np.asarray(p.ft_range),
-                         np.asarray(p.ft_range))
+        wrench = -raw + self._ft_bias + self._rng.normal(0.0, c.ft_noise_std)
+        wrench = np.clip(_quantise(wrench, c.ft_resolution), c.ft_range_neg, c.ft_range)
         self._readings = KR5Readings(
             q_rad=q, motor_current_abs_a=current_abs, wrench_sensor=wrench
         )
