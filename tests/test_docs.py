@@ -143,7 +143,10 @@ def test_design_info_keys_and_episode_metrics_are_defined() -> None:
     metrics = (DOCS / "metrics.md").read_text()
     for key in (*INFO_KEYS, *EXTRA_INFO_KEYS, "episode_metrics"):
         assert f"| `{key}` |" in metrics, key
-    env = gym.make("phri_envs/KR5Collab-v0", scenario="ee_hit")
+    from phri_envs.humans import Idle, Scenario
+
+    short = Scenario(events=[Idle(t_start_s=0.0, duration_s=0.1)], duration_s=0.12)
+    env = gym.make("phri_envs/KR5Collab-v0", scenario=short)
     env.reset(seed=0)
     zero = np.zeros(6, dtype=np.float32)
     while True:
