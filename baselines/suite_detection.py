@@ -91,12 +91,14 @@ def plot(totals: dict[str, dict[str, Any]], out_dir: Path) -> Path:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(8, 3.5))
-    bins = np.arange(0.0, 0.55 + 1e-9, 0.012 * 2)  # two RSI cycles per bin
+    # Two RSI cycles per bin, from the scoring's lead (a detection up to 50 ms before the
+    # simulator's onset counts) to past its 0.5 s window.
+    bins = np.arange(-0.048, 0.55 + 1e-9, 0.012 * 2)
     for c in CLASSES:
         delays = np.array(totals[c]["delays_s"])
         if delays.size:
-            ax.hist(np.clip(delays, 0.0, None), bins=bins, alpha=0.6,
-                    label=f"{c} ({delays.size})")
+            ax.hist(delays, bins=bins, alpha=0.6, label=f"{c} ({delays.size})")
+    ax.axvline(0.0, color="k", lw=0.8)
     ax.set_xlabel("detection delay (s): detection time minus contact onset")
     ax.set_ylabel("detections")
     ax.set_title("KR5 supervisor (Mariotti et al.) on random scenarios")
