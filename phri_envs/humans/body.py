@@ -868,10 +868,14 @@ class HumanDriver:
         # Steady state (every goal equal to the last one, feedforward only, no hand
         # command): the arguments it holds for, and the mocap poses and targets it gives.
         self._steady_key: tuple | None = None
-        self._steady: tuple[dict[str, FloatArray], FloatArray, FloatArray] | None = None
+        self._steady: tuple[dict[str, FloatArray], FloatArray, FloatArray, FloatArray,
+                            FloatArray] | None = None
         self._seg_qpos = np.array([handles.segment_qpos[seg] for seg in SEGMENTS])
         self._seg_mocap = np.array([handles.segment_mocap[seg] for seg in SEGMENTS])
-        self._max_offset_m = np.array([self.trackers[seg].max_offset_m for seg in SEGMENTS])
+        self._seg_pos_index = (self._seg_qpos[:, None] + np.arange(3)).ravel()
+        # Squared offset from which the force cap could clip (with a margin for rounding).
+        self._cap_sq_m2 = np.array(
+            [(0.999 * self.trackers[seg].max_offset_m) ** 2 for seg in SEGMENTS])
         self.posture = 0.0
         """Arm posture of the arms at rest: 0 the model's rest, 1 hanging (see
         :meth:`HumanHandles.posture_hand_pos`); it persists between commands."""
@@ -1022,6 +1026,8 @@ class HumanDriver:
                 {seg: u.copy() for seg, u in out.items()},
                 data.mocap_pos[self._seg_mocap].copy(),
                 data.mocap_quat[self._seg_mocap].copy(),
+                data.mocap_pos[h.base_mocap].copy(),
+                data.mocap_quat[h.base_mocap].copy(),
             )
         else:
             self._steady_key = self._steady = None
@@ -1038,16 +1044,14 @@ class HumanDriver:
         """
         if self._steady is None or key != self._steady_key:
             return None
-        targets, mocap_pos, mocap_quat = self._steady
-        adr = self._seg_qpos
-        pos = data.qpos[(adr[:, None] + np.arange(3)).ravel()].reshape(-1, 3)
-        offset = np.sqrt(((mocap_pos - pos) ** 2).sum(axis=1))
-        if np.any(offset >= 0.999 * self._max_offset_m):
+        targets, mocap_pos, mocap_quat, base_pos, base_quat = self._steady
+        offset = mocap_pos - data.qpos[self._seg_pos_index].reshape(-1, 3)
+        if np.any(np.einsum("ij,ij->i", offset, offset) >= self._cap_sq_m2):
             return None
         h = self.handles
         self.posture = key[8]
-        data.mocap_pos[h.base_mocap] = key[:3]
-        data.mocap_quat[h.base_mocap] = yaw_quat(key[3])
+        data.mocap_pos[h.base_mocap] = base_pos
+        data.mocap_quat[h.base_mocap] = base_quat
         data.mocap_pos[self._seg_mocap] = mocap_pos
         data.mocap_quat[self._seg_mocap] = mocap_quat
         return {seg: u.copy() for seg, u in targets.items()}
