@@ -644,6 +644,17 @@ class EnergyQP:
             f"torque_min[{j}]" for j in range(n)
         )
 
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickled without Pinocchio data (rebuilt on load, see ``RobotModel``)."""
+        state = self.__dict__.copy()
+        del state["_pin_data"], state["_drift_data"]
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._pin_data = self.robot_model.data
+        self._drift_data = self.robot_model.model.createData()
+
     # -- public ---------------------------------------------------------------------------
 
     def solve(

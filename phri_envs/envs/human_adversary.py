@@ -120,6 +120,7 @@ untrustworthy (``info["sim_unstable"]``).
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -505,7 +506,7 @@ class HumanAdversaryEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._hand_seg = self.hand.hand_seg
         self.intent = SoftContactIntent(
             self.model, handles.hand_geom[params.hand], inner.world.robot_geom_ids,
-            lambda data: handles.segment_vel(data, self._hand_seg),
+            functools.partial(handles.segment_vel, segment=self._hand_seg),  # picklable
             inner.metrics.config.contacts.debounce_s,
         )
         inner.metrics.intent_of = self.intent  # kept by metrics.reset(intent_of=None)

@@ -61,6 +61,18 @@ class RobotModel:
         self.joint_names: tuple[str, ...] = tuple(self.model.names[1:])
         self.mjcf_path = path
 
+    def __getstate__(self) -> dict[str, object]:
+        """Pickled without ``data`` (scratch buffers, rebuilt on load): a pickled
+        ``pin.Data`` loses its Cholesky workspace and ``pin.cholesky.decompose`` on it
+        crashes the process (Pinocchio 4.1)."""
+        state = self.__dict__.copy()
+        del state["data"]
+        return state
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        self.__dict__.update(state)
+        self.data = self.model.createData()
+
     @classmethod
     def for_robot(cls, robot: str) -> RobotModel:
         """Model of a shipped robot: ``"kr5"`` or ``"lwr4"``."""
