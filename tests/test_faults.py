@@ -215,3 +215,38 @@ def test_same_seed_same_faults() -> None:
 
     for a, b in zip(run(), run(), strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("robot", ["kr5", "lwr4"])
+def test_faulted_shielded_env_pickles_mid_episode(robot: str) -> None:
+    """A shielded, faulted env (fault schedules, drift, the QP failure hook) pickled
+    mid-episode continues exactly as the original."""
+    import pickle
+
+    from phri_envs.control import paper_policy
+
+    if robot == "kr5":
+        faults = (FTDropout(mode="nan", probability=0.2, burst_cycles=2),
+                  FTBiasDrift(), CurrentSpike(probability=0.2), MissedCycle(probability=0.1))
+        env = DetectorShield(FaultInjection(gym.make(KR5, scenario="random"), faults=faults))
+    else:
+        faults = (DistanceDropout(probability=0.2, burst_cycles=3),
+                  QPSolverFailure(probability=0.2), MissedCycle(probability=0.1))
+        injection = FaultInjection(gym.make(LWR4, scenario="random"), faults=faults)
+        env = injection.attach(EnergyShield(injection))
+    policy = paper_policy(env)
+    obs, _ = env.reset(seed=3)
+    for _ in range(20):
+        obs = env.step(policy(obs))[0]
+    twin = pickle.loads(pickle.dumps((env, policy)))
+    for copy_env, copy_policy in ((env, policy), twin):
+        rollout = []
+        o = obs
+        for _ in range(25):
+            o, reward, _, _, info = copy_env.step(copy_policy(o))
+            rollout.append(np.concatenate([np.ravel(v) for v in o.values()] + [[reward]] + [
+                [info[f"fault_{f.name}_active"] for f in faults]]))
+        if copy_env is env:
+            reference = rollout
+    for a, b in zip(reference, rollout, strict=True):
+        np.testing.assert_array_equal(a, b)
