@@ -278,6 +278,21 @@ def test_backends_agree_on_the_torque() -> None:
         assert worst <= AGREEMENT_NM, (solver, worst)
 
 
+def test_the_daqp_fast_path_gives_the_same_solution_as_qpsolvers() -> None:
+    """daqp_direct calls daqp.solve on the arrays qpsolvers' wrapper builds: bit for bit."""
+    fast, wrapped = controller(), controller(daqp_direct=False)
+    statuses = set()
+    for s in random_states(80, seed=14):
+        for tau_policy in (None, np.random.default_rng(1).normal(0, 50.0, 7)):
+            a = solve(fast, s, tau_policy=tau_policy)
+            b = solve(wrapped, s, tau_policy=tau_policy)
+            assert a.status == b.status
+            np.testing.assert_array_equal(a.tau_nm, b.tau_nm)
+            assert a.active_constraints == b.active_constraints
+            statuses.add(a.status)
+    assert statuses == {"optimal", "infeasible_braking"}  # the braking QP too
+
+
 def test_dynamics_of_the_command_match_mujoco() -> None:
     """tau applied in MuJoCo (friction loss off) gives the QP's q_ddot: eq. (13) holds for the
     simulated robot, damping and armature included."""

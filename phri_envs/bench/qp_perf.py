@@ -1,17 +1,23 @@
 """Energy QP timing: the QP solve per backend and the whole controller cycle.
 
 On random LWR4 states (q within 90 % of the range, |q_dot| up to half the speed limits, a
-human 5 cm to 3 m away in a random direction, targets around the flange, a contact in 30 %
-of them; the energy constraints on), per qpsolvers backend:
+human 5 cm to 3 m away in a random direction with the sensed nearest point, as
+``EnergyShield`` passes it (so the point C of eq. (2) on the tool is computed), targets
+around the flange, a contact in 30 % of them; the energy constraints on), per qpsolvers
+backend:
 
 - QP solve: the backend call through ``qpsolvers.solve_problem`` plus the solution check
   and, when the problem is infeasible, the braking QP (``EnergyQPResult.solve_time_s``);
 - cycle: the whole ``EnergyQP.solve`` (argument checks, Pinocchio terms, building the QP,
   solving it, diagnostics; ``EnergyQPResult.cycle_time_s``).
 
-For daqp, the cycle is also broken down: Pinocchio terms alone and the bare ``daqp.solve``
-call on the same problems (what qpsolvers' wrapper adds). Target (issue 6): controller
-cycle <= 60 us median. Run: ``python -m phri_envs.bench.qp_perf [--states N]``.
+For daqp (called directly by default, ``EnergyQPParams.daqp_direct``), the cycle is also
+broken down: Pinocchio terms alone, through ``qpsolvers.solve_problem`` against the bare
+``daqp.solve`` call on the same problems, and the cycle in CPU time (``time.process_time``
+around each solve, best of three: robust to a loaded machine) with the direct call, through
+qpsolvers, and with C at the flange (no sensed point). Target (issue 6): controller cycle
+<= 60 us median. Run: ``OMP_NUM_THREADS=1 python -m phri_envs.bench.qp_perf [--states N]``
+(multithreaded BLAS only slows these 7 x 7 products down).
 """
 
 from __future__ import annotations
@@ -55,7 +61,11 @@ def random_states(count: int, seed: int = 0) -> Iterator[tuple]:
         q = rng.uniform(0.9 * qp.q_min_rad, 0.9 * qp.q_max_rad)
         q_dot = rng.uniform(-0.5, 0.5, 7) * qp.speed_limits_rad_s
         x, _ = model.frame_pose(q, "flange")
-        human = HumanSensing(float(rng.uniform(0.05, 3.0)), rng.normal(size=3))
+        x_flange, rot = model.frame_pose(q, "flange")
+        distance, direction = float(rng.uniform(0.05, 3.0)), rng.normal(size=3)
+        direction /= np.linalg.norm(direction)
+        point = x_flange + 0.05 * rot[:, 2] + distance * direction  # beside the tool
+        human = HumanSensing(distance, direction, point_m=point)
         contact = ContactState() if rng.random() < 0.3 else None
         yield (q, q_dot, x + rng.normal(0, 0.05, 3), rng.normal(0, 0.2, 3),
                rng.normal(0, 1.0, 3), human, contact)
@@ -102,6 +112,7 @@ def daqp_breakdown(states: list[tuple]) -> tuple[float, float, float]:
         qp._terms(args[0], args[1])
         terms_s.append(time.perf_counter() - t0)
     problems = []
+    qp = EnergyQP(RobotModel.for_robot("lwr4"), EnergyQPParams(daqp_direct=False))
     call = qp._call_backend
 
     def capture(*problem):  # type: ignore[no-untyped-def]
@@ -124,6 +135,31 @@ def daqp_breakdown(states: list[tuple]) -> tuple[float, float, float]:
         daqp.solve(P, c, G, upper, lower, sense)
         bare_s.append(time.perf_counter() - t0)
     return float(np.median(terms_s)), float(np.median(wrapped_s)), float(np.median(bare_s))
+
+
+def cpu_cycles(states: list[tuple]) -> dict[str, float]:
+    """Median CPU time (s) of ``EnergyQP.solve`` (best of 3 per state), daqp, three ways."""
+    variants = {
+        "direct daqp": (EnergyQPParams(), False),
+        "through qpsolvers": (EnergyQPParams(daqp_direct=False), False),
+        "direct daqp, C at the flange": (EnergyQPParams(), True),
+    }
+    out = {}
+    for name, (params, flange) in variants.items():
+        qp = EnergyQP(RobotModel.for_robot("lwr4"), params)
+        times = []
+        for args in states:
+            if flange:
+                human = args[5]
+                args = (*args[:5], HumanSensing(human.distance_m, human.direction), args[6])
+            best = float("inf")
+            for _ in range(3):
+                t0 = time.process_time()
+                qp.solve(*args)
+                best = min(best, time.process_time() - t0)
+            times.append(best)
+        out[name] = float(np.median(times))
+    return out
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -150,6 +186,9 @@ def main(argv: list[str] | None = None) -> None:
         terms, wrapped, bare = daqp_breakdown(states)
         print(f"daqp cycle breakdown (medians): Pinocchio terms {terms * 1e6:.1f} us, "
               f"qpsolvers + daqp {wrapped * 1e6:.1f} us, bare daqp.solve {bare * 1e6:.1f} us")
+        cpu = cpu_cycles(states)
+        print("daqp cycle, CPU time (median of best of 3): " + ", ".join(
+            f"{name} {t * 1e6:.1f} us" for name, t in cpu.items()))
         print(f"target: cycle median <= {CYCLE_TARGET_S * 1e6:.0f} us")
 
 

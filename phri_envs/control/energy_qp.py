@@ -146,9 +146,11 @@ import time
 import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
+from ctypes import c_int
 from dataclasses import dataclass, field
 from typing import Any
 
+import daqp
 import numpy as np
 import pinocchio as pin
 import qpsolvers
@@ -274,6 +276,11 @@ class EnergyQPParams:
         solver: qpsolvers backend name: "daqp" (default; exact dual active set, about
             15 us a solve through qpsolvers here), "proxqp", "osqp", "quadprog",
             "clarabel" or any installed one.
+        daqp_direct: with ``solver="daqp"``, call ``daqp.solve`` directly with exactly the
+            arrays qpsolvers' daqp wrapper builds (same solution, bit for bit: tests), which
+            saves the wrapper's Problem and Solution objects, about two thirds of the
+            solve's time here (``python -m phri_envs.bench.qp_perf``). False: through
+            ``qpsolvers.solve_problem``, as every other backend.
         solver_options: keyword arguments for the backend; None: DEFAULT_SOLVER_OPTIONS.
     """
 
@@ -308,6 +315,7 @@ class EnergyQPParams:
     speed_limits_rad_s: tuple[float, ...] | None = None
     torque_limits_nm: tuple[float, ...] | None = None
     solver: str = "daqp"
+    daqp_direct: bool = True
     solver_options: Mapping[str, Any] | None = field(default=None, hash=False)
 
     def __post_init__(self) -> None:
@@ -629,8 +637,18 @@ class EnergyQP:
                 raise ValueError("energy_segment: both frames must move with energy_frame "
                                  f"{p.energy_frame!r}, got {p.energy_segment!r}")
             self._segment_fids = (a, b)
+            # The segment's ends in the energy frame (all three move with one joint).
+            e_placement = frames_of[self._energy_fid].placement
+            start, end = (np.array(e_placement.actInv(frames_of[f].placement).translation)
+                          for f in (a, b))
+            length2 = float((end - start) @ (end - start))
+            if length2 < 1e-12:
+                raise ValueError(f"energy_segment: the frames {p.energy_segment!r} coincide")
+            self._segment_axis = (start, end - start, length2)
         self._zeros = np.zeros(n)
         self._drift_data = robot_model.model.createData()
+        self._euclidean = robot_model.model.nq == robot_model.model.nv  # revolute joints
+        self._daqp_buffers: dict[tuple[int, int], tuple[FloatArray, FloatArray, Any]] = {}
         self._b_rigid = np.zeros(n)
         self._lower = np.tril_indices(n, -1)
         self._identity = np.eye(n)
@@ -807,7 +825,7 @@ class EnergyQP:
             assert contact is not None
             x_star = x_des if contact.x_star_m is None else contact.x_star_m
             displacement = x_star - x
-            diag = np.einsum("ij,jk,ik->i", J, Minv, J)
+            diag = ((J @ Minv) * J).sum(axis=1)
             m_axes = np.where(diag > 1e-12, 1.0 / np.maximum(diag, 1e-12), 0.0)
             for k in range(3 if p.energy_constraints else 0):
                 coef = m_axes[k] * displacement[k]
@@ -882,21 +900,24 @@ class EnergyQP:
         """
         m, d = self._pin_model, self._pin_data
         pin.forwardKinematics(m, d, q, q_dot, self._zeros)
-        x = np.array(pin.updateFramePlacement(m, d, self._task_fid).translation)
-        jdot_qdot = np.array(
-            pin.getFrameClassicalAcceleration(m, d, self._task_fid, _LWA).linear
-        )
+        placement = pin.updateFramePlacement(m, d, self._task_fid)
+        x = np.array(placement.translation)
+        acc = pin.getFrameClassicalAcceleration(m, d, self._task_fid, _LWA)
+        jdot_qdot = np.array(acc.linear)
         pin.computeJointJacobians(m, d)
-        J = pin.getFrameJacobian(m, d, self._task_fid, _LWA)[:3]
+        J6 = pin.getFrameJacobian(m, d, self._task_fid, _LWA)
+        J = J6[:3]
         if self._energy_fid == self._task_fid:
             J_e, jdot_qdot_e = J, jdot_qdot
         else:
-            pin.updateFramePlacement(m, d, self._energy_fid)
-            J_e = pin.getFrameJacobian(m, d, self._energy_fid, _LWA)[:3]
-            jdot_qdot_e = np.array(
-                pin.getFrameClassicalAcceleration(m, d, self._energy_fid, _LWA).linear
-            )
-        M = np.array(pin.crba(m, d, q))
+            placement = pin.updateFramePlacement(m, d, self._energy_fid)
+            J6 = pin.getFrameJacobian(m, d, self._energy_fid, _LWA)
+            J_e = J6[:3]
+            acc = pin.getFrameClassicalAcceleration(m, d, self._energy_fid, _LWA)
+            jdot_qdot_e = np.array(acc.linear)
+        # The energy frame's pose, Jacobian and bias acceleration, for _energy_point.
+        self._energy_terms = (placement, J6, acc)
+        M = np.array(pin.crba(m, d, q))  # crba fills the upper triangle
         M[self._lower] = M.T[self._lower]
         pin.cholesky.decompose(m, d)
         Minv = np.array(pin.cholesky.computeMinv(m, d))
@@ -918,26 +939,28 @@ class EnergyQP:
         """
         if human.point_m is None or self._segment_fids is None:
             return human.direction, J_e, jdot_qdot_e, None
-        m, d = self._pin_model, self._pin_data
-        a_fid, b_fid = self._segment_fids
-        a = pin.updateFramePlacement(m, d, a_fid).translation
-        b = pin.updateFramePlacement(m, d, b_fid).translation
-        axis_point = _nearest_on_segment(a, b, human.point_m)
+        placement, J6, acc = self._energy_terms
+        p_e = placement.translation
+        R_e = placement.rotation
+        start_local, axis_local, length2 = self._segment_axis
+        a = p_e + R_e @ start_local
+        axis = R_e @ axis_local  # b - a
+        s = min(max(float((human.point_m - a) @ axis) / length2, 0.0), 1.0)
+        axis_point = a + s * axis
         offset = human.point_m - axis_point
-        gap = float(np.linalg.norm(offset))
+        gap = math.sqrt(float(offset @ offset))
         if gap < 1e-9:  # P on the axis: keep the sensed direction
             return human.direction, J_e, jdot_qdot_e, None
         n = offset / gap
         point = axis_point + min(self.params.energy_segment_radius_m, gap) * n
-        fid = self._energy_fid
-        r = point - d.oMf[fid].translation
-        J6 = pin.getFrameJacobian(m, d, fid, _LWA)
+        r = point - p_e
         J_w = J6[3:]
-        acc = pin.getFrameClassicalAcceleration(m, d, fid, _LWA)
         w = J_w @ q_dot
-        J_point = J6[:3] + np.cross(J_w.T, r).T
-        a_point = (np.asarray(acc.linear) + np.cross(acc.angular, r)
-                   + np.cross(w, np.cross(w, r)))
+        r_cross = _skew(r)  # w x r = -[r]x w
+        J_point = J6[:3] - r_cross @ J_w
+        # a_C = a_e + alpha x r + w x (w x r), and w x (w x r) = w (w . r) - r |w|^2.
+        a_point = (np.asarray(acc.linear) - r_cross @ np.asarray(acc.angular)
+                   + float(w @ r) * w - float(w @ w) * r)
         return n, J_point, a_point, point
 
     def _bias_drift(self, q: FloatArray, q_dot: FloatArray) -> FloatArray:
@@ -945,7 +968,8 @@ class EnergyQP:
         first one holds this state's terms); damping cancels."""
         m, d = self._pin_model, self._drift_data
         dt = self.params.delta_t_s
-        shifted = pin.nonLinearEffects(m, d, pin.integrate(m, q, q_dot * dt), q_dot)
+        q_next = q + q_dot * dt if self._euclidean else pin.integrate(m, q, q_dot * dt)
+        shifted = pin.nonLinearEffects(m, d, q_next, q_dot)
         return np.asarray(shifted) - self._b_rigid
 
     def _solve_qp(
@@ -962,12 +986,11 @@ class EnergyQP:
         if (lb > ub).any():
             return STATUS_INFEASIBLE, None, none
         try:
-            solution = self._call_backend(P, c, C[:m_g], d[:m_g], lb, ub)
+            found, x = self._call_backend(P, c, C[:m_g], d[:m_g], lb, ub)
         except Exception:  # any backend failure becomes a braking command
             return STATUS_SOLVER_ERROR, None, none
-        if not solution.found:
+        if not found:
             return STATUS_INFEASIBLE, None, none
-        x = solution.x
         if x is None or x.shape != c.shape:
             return STATUS_SOLVER_ERROR, None, none
         excess = C @ x - d
@@ -999,8 +1022,12 @@ class EnergyQP:
     def _call_backend(
         self, P: FloatArray, c: FloatArray, G: FloatArray, h: FloatArray,
         lb: FloatArray | None, ub: FloatArray | None,
-    ) -> qpsolvers.Solution:
+    ) -> tuple[bool, FloatArray | None]:
+        """Whether the backend found a solution, and the solution, of
+        min 1/2 x^T P x + c^T x s.t. G x <= h, lb <= x <= ub (lb, ub None: no box)."""
         solver = self.params.solver
+        if solver == "daqp" and self.params.daqp_direct:
+            return self._call_daqp(P, c, G, h, lb, ub)
         if solver in _SPARSE_SOLVERS:
             problem = qpsolvers.Problem(spa.csc_matrix(P), c, spa.csc_matrix(G), h, lb=lb, ub=ub)
         else:
@@ -1008,8 +1035,33 @@ class EnergyQP:
         if solver in _WARNING_SOLVERS:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                return qpsolvers.solve_problem(problem, solver, **self.solver_options)
-        return qpsolvers.solve_problem(problem, solver, **self.solver_options)
+                solution = qpsolvers.solve_problem(problem, solver, **self.solver_options)
+        else:
+            solution = qpsolvers.solve_problem(problem, solver, **self.solver_options)
+        return bool(solution.found), solution.x
+
+    def _call_daqp(
+        self, P: FloatArray, c: FloatArray, G: FloatArray, h: FloatArray,
+        lb: FloatArray | None, ub: FloatArray | None,
+    ) -> tuple[bool, FloatArray | None]:
+        """``daqp.solve`` on exactly the arrays qpsolvers' daqp wrapper builds from the same
+        problem (box rows first, then G x <= h with lower bounds -1e30, all of sense 0),
+        without its Problem and Solution objects (``EnergyQPParams.daqp_direct``)."""
+        ms = 0 if lb is None else lb.size
+        mtot = ms + h.size
+        buffers = self._daqp_buffers.get((ms, mtot))
+        if buffers is None:
+            lower = np.full(mtot, -1e30)
+            buffers = (np.empty(mtot), lower, np.zeros(mtot, dtype=c_int))
+            self._daqp_buffers[(ms, mtot)] = buffers
+        upper, lower, sense = buffers
+        if ms:
+            assert lb is not None and ub is not None
+            upper[:ms] = ub
+            lower[:ms] = lb
+        upper[ms:] = h
+        x, _, exitflag, _ = daqp.solve(P, c, G, upper, lower, sense, **self.solver_options)
+        return exitflag > 0, (x if exitflag > 0 else None)
 
     def _brake(
         self, M: FloatArray, b: FloatArray, q_dot: FloatArray
@@ -1027,11 +1079,11 @@ class EnergyQP:
         h = np.concatenate((tau_max - b, tau_max + b))
         x: FloatArray | None = None
         try:
-            solution = self._call_backend(
+            found, solution = self._call_backend(
                 np.eye(n) + p.eps * (M @ M), M @ (p.eps * b) - a_brake, G, h, None, None
             )
-            if solution.found and solution.x is not None and np.isfinite(solution.x).all():
-                x = np.asarray(solution.x, dtype=float)
+            if found and solution is not None and np.isfinite(solution).all():
+                x = np.asarray(solution, dtype=float)
         except Exception:  # the clipped brake below needs no solver
             x = None
         if x is None or not np.max(G @ x - h) <= _FEASIBILITY_TOL:
@@ -1058,14 +1110,10 @@ def _inverse_3x3(A: FloatArray) -> FloatArray:
     ) / det
 
 
-def _nearest_on_segment(a: FloatArray, b: FloatArray, point: FloatArray) -> FloatArray:
-    """The point of segment [a, b] nearest ``point``."""
-    ab = b - a
-    length2 = float(ab @ ab)
-    if length2 < 1e-18:
-        return np.array(a)
-    s = min(max(float((point - a) @ ab) / length2, 0.0), 1.0)
-    return a + s * ab
+def _skew(v: FloatArray) -> FloatArray:
+    """[v]x, the cross-product matrix: [v]x u = v x u (np.cross is slow on 3-vectors)."""
+    x, y, z = v.tolist()
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
 def _scalar(name: str, value: Any) -> float:
