@@ -2,7 +2,8 @@
 
 Runs Mariotti et al.'s full system (``DetectorShield(KR5Collab-v0, scenario="paper")`` driven
 by ``paper_policy``), renders offscreen (``render_mode="rgb_array"``; headless with
-``MUJOCO_GL=egl``) with MuJoCo's contact point and contact force visualisation on, and writes
+``MUJOCO_GL=egl``) with MuJoCo's contact point and contact force visualisation on (humans half
+transparent, so that a contact inside a hand shows), and writes
 the text overlay on every frame with Pillow: time, supervisor mode, the latest detection (held
 for a second), and the ground-truth contact (force, region, robot body, intent; an impact's
 peak force is held for half a second, since a hit lasts only milliseconds and falls between
@@ -43,7 +44,18 @@ def make_env(width: int, height: int) -> DetectorShield:
     option = inner.render_scene_option
     option.flags[mujoco.mjtVisFlag.mjVIS_CONTACTPOINT] = True
     option.flags[mujoco.mjtVisFlag.mjVIS_CONTACTFORCE] = True
-    inner.model.vis.map.force = 0.005  # 0.005 m of arrow per N: 40 N -> 0.2 m
+    model = inner.model
+    # MuJoCo draws a force f as an arrow of f * map.force / meanmass metres: 10 N -> 0.4 m.
+    model.vis.map.force = 0.04 * model.stat.meanmass
+    model.vis.scale.forcewidth = 0.02
+    # Humans half transparent (a visual property only), so that contacts inside a hand show.
+    for geom in range(model.ngeom):
+        if (model.geom(geom).name or "").startswith("human"):
+            material = model.geom_matid[geom]
+            if material >= 0:
+                model.mat_rgba[material, 3] = min(model.mat_rgba[material, 3], 0.55)
+            else:
+                model.geom_rgba[geom, 3] = min(model.geom_rgba[geom, 3], 0.55)
     camera = mujoco.MjvCamera()
     camera.type = mujoco.mjtCamera.mjCAMERA_FREE
     camera.lookat[:] = (0.5, 0.1, 0.2)
