@@ -29,7 +29,8 @@ def _good(options: SuiteOptions) -> SuiteResult:
     figure.write_bytes(b"\x89PNG")
     return SuiteResult(name="good", rows=[{"seed": s, "value_n": 2.5 * s} for s in options.seeds],
                        summary_md="## good\n\nall fine", figures=[figure],
-                       data={"seeds": list(options.seeds), "quick": options.quick})
+                       data={"seeds": list(options.seeds), "quick": options.quick,
+                             "delay_s": float("nan")})
 
 
 def _bad(options: SuiteOptions) -> SuiteResult:
@@ -78,7 +79,7 @@ def test_outputs_failure_and_unavailable(monkeypatch: pytest.MonkeyPatch,
         rows = list(csv.DictReader(f))
     assert [float(r["value_n"]) for r in rows] == [2.5, 5.0, 7.5]
     payload = json.loads((out / "good.json").read_text())
-    assert payload["data"] == {"seeds": [1, 2, 3], "quick": True}
+    assert payload["data"] == {"seeds": [1, 2, 3], "quick": True, "delay_s": None}
     assert payload["figures"] == ["good/plot.png"]
     summary = (out / "summary.md").read_text()
     assert "| good | ok |" in summary and "| bad | failed |" in summary

@@ -158,7 +158,7 @@ def _git_commit() -> str:
 
 def _jsonable(value: Any) -> Any:
     """Numbers, strings, lists and dicts; numpy scalars and arrays turned into Python; NaN and
-    infinities kept as floats (Python's JSON writes them as NaN / Infinity)."""
+    infinities become None (null), so that the file is strict JSON."""
     if isinstance(value, dict):
         return {str(k): _jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
@@ -167,6 +167,8 @@ def _jsonable(value: Any) -> Any:
         return str(value)
     if hasattr(value, "tolist"):
         return _jsonable(value.tolist())
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
     if isinstance(value, (str, int, float, bool)) or value is None:
         return value
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
@@ -244,7 +246,8 @@ def write_outputs(outcomes: list[SuiteOutcome], options: SuiteOptions, out: Path
             "options": {"quick": options.quick, "seeds": list(options.seeds),
                         "workers": options.workers},
         }
-        (out / f"{o.name}.json").write_text(json.dumps(_jsonable(payload), indent=1) + "\n")
+        (out / f"{o.name}.json").write_text(
+            json.dumps(_jsonable(payload), indent=1, allow_nan=False) + "\n")
 
     lines = [
         "# phri-bench results", "",
