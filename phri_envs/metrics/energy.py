@@ -406,7 +406,10 @@ class ImpactDissipation:
                 # Full compression between the previous step and this one.
                 lam = -separation0 / (separation - separation0) if separation > separation0 else 1.0
                 speed = speed0 + lam * (now.speed_toward_m_s - speed0)
-                mass = mass0 + lam * (now.equivalent_mass_kg - mass0)
+                mass_now = now.equivalent_mass_kg
+                # inf - inf is NaN: an immovable direction at either end stays immovable.
+                mass = (math.inf if math.isinf(mass0) or math.isinf(mass_now)
+                        else mass0 + lam * (mass_now - mass0))
                 approach = max(speed, 0.0)
                 impact.after_j = 0.0 if math.isinf(mass) else 0.5 * mass * approach * approach
                 impact.after_t = t0 + lam * (t - t0)
