@@ -85,26 +85,38 @@ class RandomJointMoves:
         return self._plan.pop(0).astype(np.float32)
 
 
-#: Soft pushes of the residual calibration: (force N, direction) pairs, human 0's side.
-#: Only directions whose reach is clean: pushes toward (-0.7, 0.7, 0) or with a downward
-#: part send the hand into the wrist (link5/link6) on its way to the handle (a limitation
-#: of SoftPush's reach path, not of the detector), which is a collision, not a guidance.
+#: Soft pushes of the residual calibration: (force N, direction, touch time s), human 0's
+#: side. Forces and directions span the "random" family's soft pushes; touch times spread
+#: the pushes over the task's cycle.
 RESIDUAL_PUSHES = (
-    (10.0, (-1.0, 0.0, 0.0)),
-    (20.0, (-1.0, 0.0, 0.0)),
-    (30.0, (-1.0, 0.0, 0.0)),
-    (15.0, (-0.7, -0.7, 0.0)),
-    (25.0, (-0.7, -0.7, 0.0)),
+    (10.0, (-1.0, 0.0, 0.0), 4.0),
+    (20.0, (-1.0, 0.0, 0.0), 5.0),
+    (30.0, (-1.0, 0.0, 0.0), 6.0),
+    (15.0, (-0.7, -0.7, 0.0), 4.0),
+    (25.0, (-0.7, -0.7, 0.0), 5.0),
+    (15.0, (-0.7, 0.7, 0.0), 6.0),
+    (20.0, (-0.8, 0.0, 0.6), 4.0),
+    (12.0, (-0.8, 0.0, -0.6), 5.0),
 )
+#: Cycles this long after an accidental contact (s) are left out of the residual's peak.
+ACCIDENT_EXCLUSION_S = 1.0
 
 
 def residual_peak_nm(push_force_n: float, direction: tuple[float, float, float],
-                     seed: int) -> float:
-    """Largest |r| of eq. (18), joints 1-3, while a person guides the tool (no collision)."""
+                     touch_s: float, seed: int) -> float | None:
+    """Largest |r| of eq. (18), joints 1-3, while a person guides the tool and no one else
+    touches the robot; None when no such cycle exists.
+
+    The calibration knows the ground truth, as the paper's experimenters knew their nominal
+    runs were collision-free: the cycles of collaboration (or release) within
+    ``ACCIDENT_EXCLUSION_S`` of an accidental contact (a scripted reach whose elbow meets
+    the moving wrist, a hand slipping off the handle into it) are not nominal and are left
+    out.
+    """
     from phri_envs.humans import Scenario, SoftPush
     from phri_envs.shields import DetectorShield
 
-    push = SoftPush.touching_at(5.0, duration_s=4.0, force_n=push_force_n,
+    push = SoftPush.touching_at(touch_s, duration_s=4.0, force_n=push_force_n,
                                 direction=direction)
     scenario = Scenario(events=[push], duration_s=push.nominal_end_s + 0.5, name="cal",
                         robot="kr5")
@@ -112,20 +124,30 @@ def residual_peak_nm(push_force_n: float, direction: tuple[float, float, float],
     env = DetectorShield(gym.make("phri_envs/KR5Collab-v0", scenario=scenario), never)
     policy = paper_policy(env)
     obs, _ = env.reset(seed=seed)
-    peak = 0.0
+    peak: float | None = None
+    last_accident_s = -np.inf
+    residual = np.zeros(3)
     original = env.supervisor.step
 
     def watch(*args, **kwargs):
-        nonlocal peak
+        nonlocal residual
         out = original(*args, **kwargs)
-        peak = max(peak, float(np.abs(out.signals.residual_nm[:3]).max()))
+        residual = np.abs(out.signals.residual_nm[:3])
         return out
 
     env.supervisor.step = watch  # type: ignore[method-assign]
     done = False
     while not done:
-        obs, _, terminated, truncated, _ = env.step(policy(obs))
+        obs, _, terminated, truncated, info = env.step(policy(obs))
         done = terminated or truncated
+        t_s = float(env.unwrapped.data.time)
+        if info["contact_active"] and info["contact_intent"] == "accidental":
+            last_accident_s = t_s
+        if any(e["intent"] == "accidental" for e in info["contact_events_started"]):
+            last_accident_s = t_s
+        guided = info["supervisor_mode"] in ("collaboration", "release")
+        if guided and t_s - last_accident_s > ACCIDENT_EXCLUSION_S:
+            peak = max(peak or 0.0, float(residual.max()))
     return peak
 
 
@@ -144,7 +166,8 @@ def main(argv: list[str] | None = None) -> None:
     hpf = fit_threshold(data["hpf"], data["v"], data["a"], V_MAX_RAD_S, A_MAX_RAD_S2, MARGIN)
     lpf = fit_threshold(data["lpf"], data["v"], data["a"], V_MAX_RAD_S, A_MAX_RAD_S2, MARGIN)
     force_peaks = data["f"].max(axis=0)
-    residual_peaks = [residual_peak_nm(f, d, k) for k, (f, d) in enumerate(RESIDUAL_PUSHES)]
+    peaks = [residual_peak_nm(f, d, t, k) for k, (f, d, t) in enumerate(RESIDUAL_PUSHES)]
+    residual_peaks = [p for p in peaks if p is not None]
     residual_threshold = round(MARGIN * max(residual_peaks), 2)
     text = f'''"""Calibrated thresholds of the simulated KR5, Mariotti et al. eqs. (8), (10).
 
@@ -156,8 +179,9 @@ the form of eqs. (8) and (10) fitted by ``thresholds.fit_threshold`` with margin
 paper's "tuned by trials in nominal conditions for maximum dynamic sensitivity while avoiding
 false positives"). On those runs the force filters peaked at ||f_HPF|| = {force_peaks[0]:.2f} N
 and ||f_LPF|| = {force_peaks[1]:.2f} N, below the paper's 10 N and 7 N. eps_r of eq. (18):
-{MARGIN} times the largest |r| on joints 1-3 over {len(RESIDUAL_PUSHES)} collaborations without
-collision (soft pushes of 10-30 N; peaks, N m:
+{MARGIN} times the largest |r| on joints 1-3 over {len(residual_peaks)} of {len(RESIDUAL_PUSHES)}
+collaborations (soft pushes of 10-30 N in four directions; the cycles within
+{ACCIDENT_EXCLUSION_S:g} s of an accidental contact left out; peaks, N m:
 {", ".join(f"{r:.1f}" for r in residual_peaks)}). Do not edit by hand: rerun the script.
 """
 

@@ -40,11 +40,13 @@ PAPER_TIMES_S = {
 }
 
 
-def run(seed: int = 0, extension: bool = False) -> dict[str, Any]:
+def run(seed: int = 0, extension: bool = True) -> dict[str, Any]:
     """The episode's signals per RSI cycle, the detections, the labels and the scores.
 
     ``extension``: also use the current high-pass during collaboration
-    (``SupervisorParams.collaboration_current_hpf``), not the paper's choice.
+    (``SupervisorParams.collaboration_current_hpf``, the shield's default); ``False``: the
+    paper's residual alone, which misses the strike on the arm during the guidance (its
+    threshold must sit above the residual's baseline during guidance).
     """
     params = dataclasses.replace(SupervisorParams(), collaboration_current_hpf=extension)
     env = DetectorShield(gym.make("phri_envs/KR5Collab-v0", scenario="paper"), params)
@@ -186,11 +188,12 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description="Reproduce Mariotti et al. Sec. IV.")
     parser.add_argument("--out", type=Path, default=Path("out/mariotti"))
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--extension", action="store_true",
-                        help="also watch the current high-pass during collaboration")
+    parser.add_argument("--paper-only", action="store_true",
+                        help="the paper's residual alone during collaboration (no current "
+                             "high-pass extension)")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
-    result = run(args.seed, args.extension)
+    result = run(args.seed, extension=not args.paper_only)
     paths = plot(result, args.out)
     table = event_table(result)
     (args.out / "events.md").write_text(table + "\n")

@@ -131,6 +131,38 @@ def test_other_hits_are_detected_and_classified(target: str, speed_m_s: float, h
     assert sum(s[1] for s in scores(info).values()) == 0, scores(info)
 
 
+def test_collab_and_body_hit_is_a_collision_during_collaboration() -> None:
+    steps, info = run("collab_and_body_hit")
+    assert scores(info)["intentional_contact"] == (1, 0, 0), scores(info)
+    assert scores(info)["collision_during_collaboration"] == (1, 0, 0), scores(info)
+    assert sum(s[1] for s in scores(info).values()) == 0, scores(info)
+    stop = first(steps, "collision_during_collaboration")
+    delay = info["episode_metrics"]["detection"]["collision_during_collaboration"]["delays_s"][0]
+    assert delay <= 0.05
+    # The guided robot stops (q_r_dot = 0): within 0.2 s its joints are nearly still.
+    assert all(s["mode"] == "collaboration_collision_stop" for s in steps
+               if stop["t"] < s["t"] <= stop["t"] + 0.5)
+    assert max(s["q_dot"] for s in steps if stop["t"] + 0.2 < s["t"] <= stop["t"] + 0.5) < 0.05
+
+
+@pytest.mark.parametrize(
+    ("target", "speed_m_s", "hold_s", "hold_force_n"),
+    [("link3", 0.8, 1.0, 60.0), ("link4", 1.5, 0.0, 0.0), ("link4", 0.5, 1.5, 100.0)],
+)
+def test_other_body_hits_during_collaboration_are_detected(
+        target: str, speed_m_s: float, hold_s: float, hold_force_n: float) -> None:
+    """Other links, speeds and presses than the named scenario (link 4, 1 m/s, no hold),
+    under a push of another force (18 N): each one collision during collaboration."""
+    push = SoftPush.touching_at(4.0, duration_s=6.0, force_n=18.0, direction=(-1.0, 0.0, 0.0))
+    hit = Hit.striking_at(7.0, target=target, speed_m_s=speed_m_s, human=1, hold_s=hold_s,
+                          hold_force_n=hold_force_n)
+    scenario = Scenario(events=[push, hit], name="collab_hit", robot="kr5",
+                        duration_s=max(push.nominal_end_s, hit.nominal_end_s) + 1.0)
+    _, info = run(scenario, seed=2)
+    assert scores(info)["collision_during_collaboration"] == (1, 0, 0), scores(info)
+    assert sum(s[1] for s in scores(info).values()) == 0, scores(info)
+
+
 def test_push_with_another_force_and_direction_is_a_collaboration() -> None:
     """25 N along a diagonal (the named scenario: 15 N straight): a collaboration, no body
     alarm. Known limitation, kept visible: the tool yields faster than this hand follows,

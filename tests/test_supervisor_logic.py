@@ -122,6 +122,38 @@ def test_residual_flags_a_body_collision_during_collaboration() -> None:
     np.testing.assert_array_equal(out.command_rad_s, 0.0)
 
 
+def test_collaboration_high_pass_separates_the_guiding_force_from_a_body_hit() -> None:
+    """Our extension (``collaboration_current_hpf``): with the residual out of the way
+    (eps_r huge), a current step the wrench explains (the guiding hand pushing 8 N harder)
+    passes; the same current step with the wrench unchanged is a collision."""
+    sensitive = VariableThreshold((0.08, 0.2, 0.2), (0.0,) * 3, (0.0,) * 3, (1.0,) * 3,
+                                  (1.0,) * 3)
+    params = SupervisorParams(current_hpf=sensitive, current_lpf=LPF, residual_threshold_nm=1e3)
+    J = KR5.frame_jacobian(HOME, "ft_sensor")
+    harder = np.array([0.0, -20.0, 0.0])
+    step_a = (np.abs(J.T @ np.concatenate([harder, np.zeros(3)]))
+              - np.abs(J.T @ np.concatenate([[0.0, -12.0, 0.0], np.zeros(3)])))[:3] / K_M[:3]
+    assert step_a[0] > 1.5 * sensitive.tau_min_a[0]  # the step alone would cross (8)
+    for explained in (True, False):
+        rig = Rig()
+        rig.sup = KR5Supervisor(KR5, params)
+        rig.sup.reset(HOME, CURRENTS, rig.wrench(np.zeros(3)))
+        for k in range(130):
+            rig.step(force_world=np.array([0.0, -12.0 * min(1.0, k / 100), 0.0]))
+        assert rig.sup.mode == "collaboration"
+        outs = []
+        for _ in range(10):
+            if explained:
+                outs.append(rig.step(force_world=harder))
+            else:
+                extra = np.concatenate([step_a, np.zeros(3)])
+                outs.append(rig.step(force_world=np.array([0.0, -12.0, 0.0]),
+                                     extra_current=extra))
+        detections = [o.detection for o in outs if o.detection != "none"]
+        assert detections == ([] if explained else ["collision_during_collaboration"])
+        assert max(o.signals.force_hpf_norm_n for o in outs) < 0.5 * 10.0
+
+
 def test_params_validation() -> None:
     with pytest.raises(ValueError, match="monitored joint"):
         SupervisorParams(current_hpf=THRESHOLD, current_lpf=LPF, monitored_joints=(0, 1))

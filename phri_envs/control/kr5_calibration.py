@@ -8,9 +8,10 @@ the form of eqs. (8) and (10) fitted by ``thresholds.fit_threshold`` with margin
 paper's "tuned by trials in nominal conditions for maximum dynamic sensitivity while avoiding
 false positives"). On those runs the force filters peaked at ||f_HPF|| = 0.19 N
 and ||f_LPF|| = 1.03 N, below the paper's 10 N and 7 N. eps_r of eq. (18):
-1.25 times the largest |r| on joints 1-3 over 5 collaborations without
-collision (soft pushes of 10-30 N; peaks, N m:
-14.5, 13.7, 33.6, 12.6, 24.8). Do not edit by hand: rerun the script.
+1.25 times the largest |r| on joints 1-3 over 5 of 8
+collaborations (soft pushes of 10-30 N in four directions; the cycles within
+1 s of an accidental contact left out; peaks, N m:
+11.7, 13.7, 23.2, 24.9, 10.8). Do not edit by hand: rerun the script.
 """
 
 from phri_envs.control.thresholds import VariableThreshold
@@ -29,4 +30,4 @@ CURRENT_LPF_THRESHOLD = VariableThreshold(
     v_max_rad_s=(3.491, 2.182, 1.745),
     a_max_rad_s2=(20.94, 18.33, 15.71),
 )
-RESIDUAL_THRESHOLD_NM = 42.01
+RESIDUAL_THRESHOLD_NM = 31.16

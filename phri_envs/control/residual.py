@@ -42,12 +42,22 @@ class CollaborationResidual:
         """Store i_off: the last currents before the collaboration."""
         self.i_off = np.array(current_abs_a, dtype=float)
 
+    def wrench_torque_nm(self, q_rad: FloatArray, wrench_world: FloatArray) -> FloatArray:
+        """J^T(q) F per joint (N m): the joint torques the sensed wrench explains (signed)."""
+        J = self.model.frame_jacobian(q_rad, self.sensor_frame)
+        return J.T @ np.asarray(wrench_world)
+
     def __call__(self, q_rad: FloatArray, current_abs_a: FloatArray,
-                 wrench_world: FloatArray) -> FloatArray:
-        """r per joint (N m) for the currents and the human wrench (N, N m; world axes)."""
+                 wrench_world: FloatArray, wrench_torque_nm: FloatArray | None = None
+                 ) -> FloatArray:
+        """r per joint (N m) for the currents and the human wrench (N, N m; world axes).
+
+        ``wrench_torque_nm``: J^T F when the caller has it already (``wrench_torque_nm``).
+        """
         if self.i_off is None:
             self.start(current_abs_a)
         assert self.i_off is not None
-        J = self.model.frame_jacobian(q_rad, self.sensor_frame)
-        explained = np.abs(J.T @ np.asarray(wrench_world))
+        if wrench_torque_nm is None:
+            wrench_torque_nm = self.wrench_torque_nm(q_rad, wrench_world)
+        explained = np.abs(wrench_torque_nm)
         return np.abs(self.k_m * (np.asarray(current_abs_a) - self.i_off)) - explained

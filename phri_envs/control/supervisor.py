@@ -32,6 +32,10 @@ F/T wrench, and the command it sends itself):
   guiding, so the check waits.)
 - collision during collaboration (Sec. III-C1): the residual (18), with i_off the last
   currents before the collaboration, above eps_r on any monitored joint stops the robot.
+  Our extension (``collaboration_current_hpf``, on by default) also stops it when the
+  currents' high-pass exceeds its threshold (8) by more than the wrench explains: a strike
+  is too brief for the residual's threshold, which must sit above the residual's baseline
+  during guidance.
 
 The task itself is the caller's (a policy, or the paper's kinematic control): in the
 ``task`` mode its command passes through; in every other mode the supervisor replaces it.
@@ -118,12 +122,20 @@ class SupervisorParams:
         ee_force_fraction: share of the force thresholds above which a current-detected
             collision is located on the end effector (module docstring; 0.5: above twice
             the 1-3 N an arm collision or the nominal motion puts on the sensor).
-        collaboration_current_hpf: our extension, off by default (the paper uses only the
-            residual during collaboration): also flag a collision during collaboration when
-            the current high-pass (7) crosses its threshold (8) with no high-frequency force
-            at the tool. In the simulator the residual's baseline during guidance (gravity
-            load changing as the tool moves, friction) hides a 1 m/s hit on link 4, which the
-            current high-pass still sees.
+        collaboration_current_hpf: our extension, on by default (``False``: the paper's
+            method alone, the residual): also flag a collision during collaboration when the
+            current high-pass (7), less the high-pass of the current the sensed wrench
+            explains (J^T F / k_m, eq. 16), crosses its threshold (8) with no
+            high-frequency force at the tool. The residual's baseline during guidance (the
+            mode switch's deceleration, gravity load changing as the tool moves, the drives
+            lagging the hand's force: up to 25 N m on clean collaborations, hence eps_r
+            about 31 N m) hides a 1 m/s strike on link 4 (10 N m for one cycle) and even a
+            80 N press on it; the high-pass sees both within 30 ms.
+        collaboration_hpf_settle_s: with ``collaboration_current_hpf``, the check waits this
+            long (s) after a collaboration starts: the command steps from the task's velocity
+            to the admittance's, an acceleration far outside the nominal motion the
+            thresholds (8) were calibrated on, and the currents answer it over the servo's
+            rise time (an estimate: 0.1 s, about 3 cycles of latency and rise time).
         regrasp_s: after a release, a hand taking the tool again within this time (s) is the
             same collaboration, even with an impact (an estimate).
         accel_hold_cycles: the |q_r_ddot| of eqs. (8), (10) is the largest of the last this
@@ -147,7 +159,8 @@ class SupervisorParams:
     accel_hold_cycles: int = 3
     ee_force_fraction: float = 0.5
     regrasp_s: float = 0.5
-    collaboration_current_hpf: bool = False
+    collaboration_current_hpf: bool = True
+    collaboration_hpf_settle_s: float = 0.1
     cycle_s: float = RSI_PERIOD_S
     drive_gain_nm_per_a: tuple[float, ...] = (25.0, 25.0, 16.0, 8.0, 8.0, 5.0)
     tool_mass_kg: float = 0.3
@@ -220,6 +233,7 @@ class KR5Supervisor:
         n_mon = len(p.monitored_joints)
         self._joints = np.asarray(p.monitored_joints)
         self._i_hpf = chebyshev_current_highpass(n_mon)
+        self._i_wrench_hpf = chebyshev_current_highpass(n_mon)
         self._i_lpf = moving_average_3(n_mon)
         self._f_hpf = first_order_highpass(3, period_s=p.cycle_s)
         self._f_lpf = rc_lowpass(3, period_s=p.cycle_s)
@@ -229,6 +243,7 @@ class KR5Supervisor:
         self.mode = "task"
         self._quiet_s = 0.0
         self._release_s = 0.0
+        self._collab_s = 0.0
         self._last_current = np.zeros(model.nq)
         self._last_command = np.zeros(model.nq)
         self._prev_command = np.zeros(model.nq)
@@ -247,6 +262,7 @@ class KR5Supervisor:
         self.mode = "task"
         self._quiet_s = 0.0
         self._release_s = 0.0
+        self._collab_s = 0.0
         self._last_current = current.copy()
         self._last_command = np.zeros(self.model.nq)
         self._prev_command = np.zeros(self.model.nq)
@@ -277,10 +293,18 @@ class KR5Supervisor:
         f_lpf_sensor = self._f_lpf(f_sensor)
         f_lpf = float(np.linalg.norm(f_lpf_sensor))
         residual = np.zeros(self.model.nq)
+        i_hpf_unexplained = i_hpf
         if self.mode in ("collaboration", "release", "collaboration_collision_stop"):
-            residual = self.residual(q, current, wrench_world)
+            tau_wrench = self.residual.wrench_torque_nm(q, wrench_world)
+            residual = self.residual(q, current, wrench_world, tau_wrench)
+            # Eq. (16) through the high-pass (7): the part of |i_HPF| that the sensed
+            # wrench's own J^T F / k_m does not explain (a lower bound of a body
+            # collision's high-frequency current while no drive torque changes sign).
+            i_wrench = (tau_wrench / self.residual.k_m)[self._joints]
+            i_hpf_unexplained = i_hpf - np.abs(self._i_wrench_hpf(i_wrench))
 
         hpf_hit = bool(np.any(i_hpf > tau_hpf))
+        collab_hpf_hit = bool(np.any(i_hpf_unexplained > tau_hpf))
         lpf_hit = bool(np.any(i_lpf > tau_lpf))
         force_hit = f_hpf > p.force_hpf_threshold_n
         force_soft = f_lpf > p.force_lpf_threshold_n
@@ -298,6 +322,10 @@ class KR5Supervisor:
                 mode, detection = "collaboration", "intentional_contact"
                 self.admittance.start(q)
                 self.residual.start(self._last_current)
+                self._collab_s = 0.0
+                self._i_wrench_hpf.reset(
+                    (self.residual.wrench_torque_nm(q, wrench_world) / self.residual.k_m)[
+                        self._joints])
             elif (hpf_hit or lpf_hit) and not force_soft_onset:
                 mode, detection = "body_collision_stop", "body_collision"
             self._quiet_s = 0.0
@@ -313,7 +341,9 @@ class KR5Supervisor:
             if force_hit and mode == "release" and self._release_s > p.regrasp_s:
                 mode, detection = "ee_collision_stop", "ee_collision"
                 self._quiet_s, self._release_s = 0.0, 0.0
-            elif residual_hit or (p.collaboration_current_hpf and hpf_hit and not force_impact):
+            elif residual_hit or (p.collaboration_current_hpf and collab_hpf_hit
+                                  and not force_impact
+                                  and self._collab_s >= p.collaboration_hpf_settle_s):
                 mode, detection = "collaboration_collision_stop", "collision_during_collaboration"
                 self._quiet_s = 0.0
             elif force_soft:
@@ -337,6 +367,8 @@ class KR5Supervisor:
             command = self.admittance(q, R_world_sensor @ f_lpf_sensor)
         else:
             command = np.zeros(self.model.nq)
+        if mode in ("collaboration", "release"):
+            self._collab_s += p.cycle_s
         overridden = not (mode == "task" and self.mode == "task")
         self.mode = mode
         self._prev_command = self._last_command
