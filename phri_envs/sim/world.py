@@ -131,6 +131,7 @@ class World:
         )
         self.sleep = sleep
         self._init_sleep()
+        self._torque_index: np.ndarray | None = None
 
     # -- lifecycle ----------------------------------------------------------------------
 
@@ -275,11 +276,15 @@ class World:
         torque the parent link exerts on the child about that axis (what a strain gauge in the
         joint output measures); a 1-axis sensor is read as is.
         """
-        out = np.empty(len(self.joint_names))
-        for k, joint in enumerate(self.joint_names):
-            reading = self.data.sensor(f"{joint}_torque").data
-            out[k] = reading[2] if reading.size == 3 else reading[0]
-        return out
+        index = self._torque_index
+        if index is None:
+            # sensordata entry of each reading (z of a 3-axis sensor), found once by name.
+            entries = []
+            for joint in self.joint_names:
+                sensor = self.model.sensor(f"{joint}_torque")
+                entries.append(int(sensor.adr[0]) + (2 if int(sensor.dim[0]) == 3 else 0))
+            index = self._torque_index = np.array(entries, dtype=np.int64)
+        return self.data.sensordata[index]
 
     def warnings(self) -> dict[str, int]:
         """MuJoCo warnings raised so far, by warning type name (empty when there are none)."""
