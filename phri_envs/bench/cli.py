@@ -258,7 +258,9 @@ def write_outputs(outcomes: list[SuiteOutcome], options: SuiteOptions, out: Path
         f"- machine: {platform.machine()}, {os.cpu_count()} CPUs, Python "
         f"{platform.python_version()}, {platform.system()} {platform.release()}",
         f"- git commit: {_git_commit()}",
-        f"- total wall time: {total_wall_s:.1f} s", "",
+        f"- total wall time: {total_wall_s:.1f} s; CPU time {sum(o.cpu_s for o in outcomes):.1f} s "
+        "(this process and its workers; on a loaded machine compare this, not the wall time)",
+        "",
         "| suite | status | wall (s) | CPU (s, with workers) | note |", "|---|---|---|---|---|",
     ]
     for o in outcomes:
