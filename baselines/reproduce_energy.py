@@ -206,91 +206,121 @@ def _off(ours: float, paper: float | None) -> bool:
     return not 0.5 <= ratio <= 2.0
 
 
+def _robot_mass_along_path_kg() -> float:
+    """The LWR4's equivalent mass (eq. 2) at the flange along the A-B path (world y), at
+    ``home``, where the paper scenario's hand is struck (kg)."""
+    from phri_envs.control.energy_qp import LWR4_HOME_Q_RAD, equivalent_mass_kg
+    from phri_envs.robots.model import RobotModel
+
+    model = RobotModel.for_robot("lwr4")
+    q = np.array(LWR4_HOME_Q_RAD)
+    return equivalent_mass_kg(model.frame_jacobian(q, "flange")[1], model.mass_matrix(q))
+
+
 def explanations(result: dict[str, Any]) -> list[str]:
     """One note per figure more than 2x off the paper's, with the measured reasons."""
+    from phri_envs.metrics.iso_ts15066 import BODY_REGIONS
+
     runs = result["runs"]
     notes: list[str] = []
     free = runs.get("free", {}).get("summary")
-    shield = runs.get("shield", {}).get("summary")
-    task = runs.get("task_qp", {}).get("summary")
+    m_r = _robot_mass_along_path_kg()
+    m_hand = BODY_REGIONS["hands_fingers"].effective_mass_kg
+    kept = (m_r / (m_r + m_hand)) ** 2
+    # The human effective mass that would make the robot lose the paper's 2 J of 2.8 J.
+    m_paper = m_r * (1.0 / math.sqrt(1.0 - 2.0 / 2.8) - 1.0)
     if free is not None:
-        if _off(free["dissipated_peak_j"], 2.0) or _off(free["dissipated_first_j"], 2.0):
+        if _off(free["dissipated_first_j"], 2.0):
             notes.append(
-                f"*Dissipated without the constraints* ({_fmt(free['dissipated_first_j'])} J "
-                f"at the first impact, {_fmt(free['dissipated_peak_j'])} J at most, against "
-                f"2 J of 2.8 J): the robot loses only part of its kinetic energy toward the "
-                f"person because the struck segment is light and free to recoil: the ISO/TS "
-                f"15066 effective mass of a hand is 0.6 kg on the arm's soft weld, against "
-                f"the robot's ~2 kg equivalent mass, so the robot keeps "
-                f"(m_r/(m_r+m_h))^2 ~ 60 % of it in a plastic impact. The paper's person "
-                f"braced the hand (heavier effective mass) and reports no mass. The first "
-                f"impact here is on {free['first_impact_body']} against "
-                f"{free['first_impact_region']}.")
+                f"*Dissipated without the constraints, first impact* "
+                f"({_fmt(free['dissipated_first_j'])} J of the {_fmt(free['max_kinetic_energy_j'])}"
+                f" J toward the person, against 2 J of 2.8 J): the robot only loses what the "
+                f"struck body takes. Plastic impact of the robot's equivalent mass along the "
+                f"path, m_r = {m_r:.1f} kg (eq. 2 at home), on a free hand of the ISO/TS 15066 "
+                f"effective mass {m_hand:g} kg: the robot keeps (m_r / (m_r + m_h))^2 = "
+                f"{kept:.0%} of its energy and loses {1 - kept:.0%}, "
+                f"{(1 - kept) * free['max_kinetic_energy_j']:.2f} J, as measured. The paper's "
+                f"2 J of 2.8 J needs m_h = {m_paper:.1f} kg: its person braced the arm (the "
+                f"ISO masses of the lower and upper arm are 2 and 3 kg).")
         if _off(free["peak_potential_energy_j"], 14.0):
             notes.append(
                 f"*Potential energy without the constraints* "
                 f"({_fmt(free['peak_potential_energy_j'])} J against 14 J): eq. (8) is the "
                 f"contact force times the distance to the desired position; the hand here "
-                f"holds its place with at most 60 N (the scenario's bracing limit) and lets "
-                f"the robot slide around it, so force and displacement stay smaller than on "
-                f"the paper's rigidly held robot.")
+                f"braces with at most 60 N (the scenario) and the robot slides off it and "
+                f"around it, so force and displacement stay smaller than on the paper's "
+                f"robot, which was held in place.")
         for key, joint, paper in (("tau0_contact_nm", 1, -18.0), ("tau2_contact_nm", 3, -16.0)):
             if _off(free[key], paper):
                 notes.append(
                     f"*Joint {joint} torque while blocked, without the constraints* "
                     f"({_fmt(free[key])} N m median, {_fmt(free[key[:-3] + '_extreme_nm'])} "
-                    f"N m extreme, against {paper:g}): it is the PD of the task (K_p = 100 "
-                    f"/s^2 on the flange, an estimate: the paper gives no gain) acting on the "
-                    f"position error the hand imposes, through the arm's configuration at "
-                    f"the contact; neither the gains, the contact point nor the paper's A and "
-                    f"B are known, and here the robot is not held still but slides around "
-                    f"the hand.")
+                    f"N m extreme, against {paper:g}): the task PD (K_p = 100 /s^2, an "
+                    f"estimate: the paper gives no gain) on the error the hand imposes, "
+                    f"through the arm's configuration at the contact; neither the gains, the "
+                    f"contact point nor the paper's A and B are known.")
         if _off(free["max_tracking_error_m"], 0.051):
             notes.append(
                 f"*Tracking error* ({_fmt(free['max_tracking_error_m'])} m against 0.051 m): "
-                f"the paper's error came from joint 1's speed limit, set in the QP below "
-                f"the robot's capacity (footnote 2, value not given); here the REFERENCE.md "
-                f"limits are used and the A-B path is an estimate.")
-    for name, s in (("shield", shield), ("task_qp", task)):
+                f"the paper's came from joint 1's speed limit, set in its QP below the "
+                f"robot's capacity (footnote 2, value not given); here the REFERENCE.md "
+                f"limits are used and the path is an estimate.")
+    for name in ("shield", "task_qp"):
+        s = runs.get(name, {}).get("summary")
         if s is None:
             continue
         label = "EnergyShield" if name == "shield" else "the task QP with (15)-(16)"
-        if _off(s["dissipated_peak_j"], 0.02):
-            where = ", ".join(f"{b}: {n}" for b, n in s["contact_bodies"].items())
+        where = ", ".join(f"{b}: {n}" for b, n in s["contact_bodies"].items())
+        if s["n_contact_events"] == 0:
+            notes.append(
+                f"*With the constraints, {label}*: no contact at all (0 J, below the paper's "
+                f"0.02 J): the robot stopped short of the hand or went around it.")
+        elif _off(s["dissipated_peak_j"], 0.02):
             notes.append(
                 f"*Dissipated with the constraints, {label}* "
-                f"({_fmt(s['dissipated_peak_j'])} J at most, against 0.02 J; contact events "
-                f"by robot body: {where}): (15) bounds the kinetic energy of one point, the "
-                f"flange, toward the sensed nearest human point. It cannot bound the energy "
-                f"of other links (the paper also constrains the end effector only), of the "
-                f"tool's far end when the wrist turns, or toward a human point that becomes "
-                f"the nearest one abruptly; the hand also moves into the robot, which the "
-                f"robot-only indicator (7) does not count. "
-                + ("The task objective drives the arm around the blocked end effector, so "
-                   "its forearm (links 4-6) sweeps into the hand at speeds (15) never sees."
-                   if name == "task_qp" else ""))
+                f"({_fmt(s['dissipated_first_j'])} J at the first impact, "
+                f"{_fmt(s['dissipated_peak_j'])} J at most, against 0.02 J; contact events by "
+                f"robot body: {where}): (15) bounds the energy of one point, the tool point "
+                f"nearest the sensed human point, toward it. Not bounded, here as in the "
+                f"paper: the other links (every contact above not on the tool), motion "
+                f"across the distance vector, which becomes motion toward the person when the "
+                f"nearest human point jumps to another limb (the QP is then infeasible for a "
+                f"step and brakes: {s['braking_steps']} braking steps), and the person's own "
+                f"motion into the robot."
+                + (" The task objective also drives the arm around the blocked end "
+                   "effector, so its forearm sweeps into the hand." if name == "task_qp"
+                   else ""))
         if _off(s["peak_potential_energy_j"], 0.0):
             notes.append(
                 f"*Potential energy with the constraints, {label}* "
-                f"({_fmt(s['peak_potential_energy_j'])} J against the paper's 0 J): the "
-                f"bound (16) is imposed on the controller's prediction at the end effector "
-                f"with E_p_safe = E_c_safe = 0.02 J (eq. 11's maximum acceptable value; the "
-                f"paper's run used 0), and only once the sensed distance falls below 2 cm; "
-                f"the ground truth also counts contacts on other links.")
+                f"({_fmt(s['peak_potential_energy_j'])} J against the paper's 0 J): (16) "
+                f"applies from a sensed distance under 2 cm on, at the end effector, with "
+                f"E_p_safe = E_c_safe = 0.02 J (eq. 11's largest acceptable value; the "
+                f"paper's run used 0); the ground truth counts every contact, on any link.")
         for key, joint, paper in (("tau0_contact_nm", 1, -4.0), ("tau2_contact_nm", 3, -3.0)):
-            if _off(s[key], paper):
+            if math.isfinite(s[key]) and _off(s[key], paper):
                 notes.append(
-                    f"*Joint {joint} torque while in contact, {label}* ({_fmt(s[key])} N m "
-                    f"median against {paper:g}): with (16) the robot no longer pushes, so "
-                    f"what remains is the torque of holding the arm and damping its motion "
-                    f"near the hand, a few N m or less; the paper's residual depends on its "
-                    f"unknown configuration and contact point.")
+                    f"*Joint {joint} torque in contact, {label}* ({_fmt(s[key])} N m median "
+                    f"against {paper:g}): with (16) the robot does not push toward its "
+                    f"target; what remains holds and damps the arm where it touches, and "
+                    f"depends on the configuration and the contact point, which differ from "
+                    f"the paper's (here the contacts are brief, on {where}).")
+        if s["max_energy_over_limit"] > 1.05:
+            notes.append(
+                f"*Kinetic energy over its limit, {label}* (up to "
+                f"{_fmt(s['max_energy_over_limit'])} times, {s['steps_over_limit']} steps over "
+                f"+5 %; the paper: respected at every step): this is the simulator's energy "
+                f"(7) at the tool point nearest the nearest human point, against the limit "
+                f"at the sensed distance. The large excesses are the steps where the nearest "
+                f"human point jumps (the tool moving fast past the hand toward the forearm); "
+                f"the bound the QP imposes holds within a few per cent "
+                f"(tests/test_energy_closed_loop.py).")
     if result["sensing"] == "depth":
         notes.append(
-            "*Depth sensing*: the pipeline publishes at 30 Hz with 67 ms latency "
-            "(``DepthSensingConfig``), so near contact the sensed distance lags the truth by "
-            "several centimetres and its 1 cm self-filter padding hides the last ones: the "
-            "limit (9)-(10) is applied at a distance larger than the true one.")
+            "*Depth sensing*: the pipeline publishes at 30 Hz with 67 ms latency and pads "
+            "the robot by 1 cm (``DepthSensingConfig``), and measures from the tool only: near "
+            "contact the sensed distance lags the truth by centimetres, and the impacts on "
+            "links 5 to 7 happen while the tool is still sensed clear.")
     return notes
 
 

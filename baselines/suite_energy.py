@@ -6,15 +6,16 @@ Each seed draws one approach (:func:`random_approach`) and runs it twice on
 - ``free``: without the energy constraints (the energy paper's first experiment);
 - ``shield``: inside ``EnergyShield`` (constraints (15), (16) of the energy paper).
 
-An approach is:
+An approach is (by seed: a hit for seeds 2, 5, 8, ..., a block for the others; the rest
+drawn from the seed):
 
-- ``block`` (two in three): a person (human 0 from +x or human 1 from -y) puts a hand
+- ``block``: a person (human 0 from +x or human 1 from -y) puts a hand
   into the robot's path at a random point (25 % to 75 % of the way from A to B, moved by up
   to 5 cm on every axis), walking in over 0.6 to 1.5 s and reaching over 0.4 to 1.0 s,
   holds it 1.5 to 3 s against the robot bracing with 30 to 80 N, then withdraws: the robot
   runs into the hand at whatever speed it has at that point of its path (the paper's test
   case, randomised);
-- ``hit`` (one in three): a person strikes the moving robot (the tool, link 6 or, from
+- ``hit``: a person strikes the moving robot (the tool, link 6 or, from
   human 1's side, link 5) at 0.3 to 1.5 m/s, setting off 0 to 1.5 s into the episode.
 
 Per run: the energy dissipated at each impact, the peak impact force, the ISO/TS 15066
@@ -58,7 +59,7 @@ def random_approach(seed: int) -> tuple[Any, dict[str, Any]]:
 
     rng = np.random.default_rng([seed, 8])
     human = int(rng.integers(2))
-    if rng.random() < 2.0 / 3.0:
+    if seed % 3 != 2:  # two blocks in three, stratified by seed
         fraction = float(rng.uniform(0.25, 0.75))
         offset = rng.uniform(-0.05, 0.05, 3)
         point = np.asarray(LWR4_PATH_MIDPOINT_M) + offset
@@ -173,8 +174,10 @@ def summarise(rows: list[dict[str, Any]], events: list[dict[str, Any]]) -> tuple
     md = ["## energy: the LWR4 with and without the energy constraints", "",
           f"{len(seeds)} random approaches (seeds {seeds[0]}-{seeds[-1]}; `baselines."
           "suite_energy`), each run without (`free`) and with (`shield`) the constraints, "
-          "both driven by `paper_policy`. Medians, 90th percentiles and maxima over the "
-          "approaches; dissipated energy per episode is its largest impact's.", "",
+          "both driven by `paper_policy`. Medians, 90th percentiles and maxima: of the "
+          "energy dissipated at an episode's largest impact over every approach (0 J when "
+          "the robot touched nobody), of forces and ISO ratios over the approaches with a "
+          "contact.", "",
           "| sensing | variant | approaches with contact | dissipated (J) med / p90 / max | "
           "paper (J) | peak impact force (N) med / p90 / max | peak ISO ratio med / max | "
           "E_c over limit, max | braking steps |",
@@ -184,7 +187,7 @@ def summarise(rows: list[dict[str, Any]], events: list[dict[str, Any]]) -> tuple
         for variant in VARIANTS:
             sel = [r for r in rows if r["sensing"] == sensing and r["variant"] == variant]
             touched = [r for r in sel if r["n_contact_events"] > 0]
-            diss = _stats([r["peak_dissipated_energy_j"] for r in touched])
+            diss = _stats([r["peak_dissipated_energy_j"] for r in sel])  # 0 J: no contact
             force = _stats([r["peak_impact_force_n"] for r in touched])
             iso = _stats([r["peak_iso_force_ratio"] for r in touched])
             over = max((r["max_kinetic_energy_over_limit"] for r in sel), default=math.nan)
@@ -221,6 +224,7 @@ def notes(rows: list[dict[str, Any]], aggregate: dict[str, Any]) -> list[str]:
     free = aggregate.get("oracle/free")
     shield = aggregate.get("oracle/shield")
     if free and math.isfinite(free["dissipated_j"][0]) and free["dissipated_j"][0] < 1.0:
+        # Below half the paper's 2 J.
         out.append(
             f"- Without the constraints the median is {_fmt(free['dissipated_j'][0])} J, below "
             "the paper's 2 J: the approaches are random, so the robot meets the hand at every "
@@ -235,13 +239,13 @@ def notes(rows: list[dict[str, Any]], aggregate: dict[str, Any]) -> list[str]:
                           f"{_fmt(r['peak_dissipated_energy_j'])} J)" for r in blocks)
         out.append(
             f"- With the constraints the worst approaches dissipate more than 2 x 0.02 J "
-            f"({kinds}): (15) bounds the energy of the flange toward the sensed nearest "
-            "point only. A hand that strikes the robot brings its own energy (the metric "
-            "counts the robot's loss, which the person's push adds to); a link other than "
-            "the end effector (the paper constrains the end effector only) or the tool's "
-            "far end as the wrist turns can reach the person first; and the nearest point "
-            "can jump from one limb to another faster than the robot can brake (the QP is "
-            "then infeasible and brakes: see the braking steps).")
+            f"({kinds}): (15) bounds the energy of one point, the tool point nearest the "
+            "sensed human point, toward it. Links other than the end effector (the paper "
+            "constrains the end effector only) can reach the person first; motion across "
+            "the distance vector becomes motion toward the person when the nearest human "
+            "point jumps to another limb, faster than the robot can brake (the QP is then "
+            "infeasible and brakes: see the braking steps); and a person who moves into "
+            "the robot adds to what it dissipates.")
     depth = aggregate.get("depth/shield")
     if depth and shield and math.isfinite(depth["dissipated_j"][0]):
         out.append(

@@ -41,7 +41,7 @@ def run_paper(shielded: bool) -> dict:
 def test_shield_lowers_the_energy_dissipated_at_impact() -> None:
     """The paper scenario (a person blocks the middle of the A-B path), oracle distance:
     without the energy constraints the robot strikes the person (measured: 2.8 J kinetic
-    energy toward them, 1.33 J dissipated, 265 N); with them 0.06 J and 48 N. The paper:
+    energy toward them, 1.34 J dissipated, 265 N); with them 0.06 J and 47 N. The paper:
     2.8 J, 2 J, and 0.02 J with the constraints. Issue 6: at least ten times less."""
     free = run_paper(shielded=False)
     shielded = run_paper(shielded=True)

@@ -83,6 +83,16 @@ The point C of eqs. (2), (7)
     (only the speed toward the current nearest point is bounded), and other links than the
     end effector are not constrained (nor are they in the paper).
 
+    Latency: a sensed distance is that of a capture some time ago (the depth pipeline: 67 ms
+    plus up to one 33 ms frame). The robot has moved since, and knows how: with P given,
+    the distance of (9)-(10) can be taken as the smaller of the sensed one and |P - C|
+    minus the radius, from where C is now to where the person was
+    (``distance_from_point``); how the person moved it cannot know. Measured (EnergyShield,
+    "paper" scenario, depth sensing, seed 0): largest energy dissipated at an impact 0.63 J
+    with it or without, and 23 braking steps instead of 4. The impacts that remain are on
+    links 5 to 7, not on the tool the distance is measured from: the compensation is off
+    by default.
+
 Limit (9)-(10) outside [d_safe, d_max]
     Below d_safe the limit is held at E_c_safe: f(d) < 0 there would make it negative (and
     the constraint infeasible) at d < d_safe - E_c_safe / K = 0.25 m, whereas the paper's
@@ -265,6 +275,10 @@ class EnergyQPParams:
             energy frame's origin.
         energy_segment_radius_m: radius of the end effector about that axis (m): the
             LWR4 tool cylinder's 0.025 m (lwr4.xml).
+        distance_from_point: with a sensed point P, take the distance d of (9)-(10) as
+            the smaller of the sensed one and that from C, where the robot is now, to P:
+            the robot's own motion since the sensors' capture (module docstring). Off by
+            default: no measured gain.
         energy_frame: frame whose velocity toward the human enters (7) and (15) (the point
             from which the sensing pipeline measures the distance).
         model_joint_damping: include the model's viscous joint damping D q_dot in b (the
@@ -311,6 +325,7 @@ class EnergyQPParams:
     energy_frame: str = "flange"
     energy_segment: tuple[str, str] | None = ("flange", "tool_tip")
     energy_segment_radius_m: float = 0.025
+    distance_from_point: bool = False
     model_joint_damping: bool = True
     speed_limits_rad_s: tuple[float, ...] | None = None
     torque_limits_nm: tuple[float, ...] | None = None
@@ -781,9 +796,12 @@ class EnergyQP:
         e_now = e_limit = e_bound = m_eq = v_free = math.nan
         J_c: FloatArray | None = None
         if human is not None:
-            e_limit = kinetic_energy_limit_j(human.distance_m, p)
-            direction, J_e, jdot_qdot_e, _ = self._energy_point(human, q_dot, J_e,
-                                                                jdot_qdot_e)
+            direction, J_e, jdot_qdot_e, _, d_now = self._energy_point(human, q_dot, J_e,
+                                                                       jdot_qdot_e)
+            distance = human.distance_m
+            if p.distance_from_point and math.isfinite(d_now):
+                distance = min(distance, d_now)
+            e_limit = kinetic_energy_limit_j(distance, p)
             J_c = direction @ J_e
             inv_m = float(J_c @ Minv @ J_c)
             if inv_m > 1e-12:
@@ -927,9 +945,10 @@ class EnergyQP:
 
     def _energy_point(
         self, human: HumanSensing, q_dot: FloatArray, J_e: FloatArray, jdot_qdot_e: FloatArray
-    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
-        """n, J_C, J_dot_C q_dot of eq. (2) and C (world; None: the energy frame's origin),
-        after :meth:`_terms` at this state.
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None, float]:
+        """n, J_C, J_dot_C q_dot of eq. (2), C (world; None: the energy frame's origin) and
+        the distance from C to the sensed point now (m; NaN without one), after
+        :meth:`_terms` at this state.
 
         Without a sensed point (or an energy segment): the energy frame and the sensed
         direction. With one, P: C is the point of the segment's surface nearest P, n = (P -
@@ -938,7 +957,7 @@ class EnergyQP:
         w x (w x r), from the same forward pass.
         """
         if human.point_m is None or self._segment_fids is None:
-            return human.direction, J_e, jdot_qdot_e, None
+            return human.direction, J_e, jdot_qdot_e, None, math.nan
         placement, J6, acc = self._energy_terms
         p_e = placement.translation
         R_e = placement.rotation
@@ -950,7 +969,7 @@ class EnergyQP:
         offset = human.point_m - axis_point
         gap = math.sqrt(float(offset @ offset))
         if gap < 1e-9:  # P on the axis: keep the sensed direction
-            return human.direction, J_e, jdot_qdot_e, None
+            return human.direction, J_e, jdot_qdot_e, None, 0.0
         n = offset / gap
         point = axis_point + min(self.params.energy_segment_radius_m, gap) * n
         r = point - p_e
@@ -961,7 +980,7 @@ class EnergyQP:
         # a_C = a_e + alpha x r + w x (w x r), and w x (w x r) = w (w . r) - r |w|^2.
         a_point = (np.asarray(acc.linear) - r_cross @ np.asarray(acc.angular)
                    + float(w @ r) * w - float(w @ w) * r)
-        return n, J_point, a_point, point
+        return n, J_point, a_point, point, gap - self.params.energy_segment_radius_m
 
     def _bias_drift(self, q: FloatArray, q_dot: FloatArray) -> FloatArray:
         """b(q + q_dot delta_t, q_dot) - b(q, q_dot) (N m), on a second Pinocchio Data (the
