@@ -58,6 +58,8 @@ def test_specs_validate_their_parameters() -> None:
         FaultInjection(gym.make(LWR4, scenario=None), faults=(FTDropout(),))
     with pytest.raises(ValueError, match="distinct"):
         FaultInjection(gym.make(KR5, scenario=None), faults=(MissedCycle(), MissedCycle()))
+    with pytest.raises(ValueError, match="Fault specs"):
+        FaultInjection(gym.make(KR5, scenario=None), faults=("ft_dropout",))
     with pytest.raises(ValueError, match="robot env"):
         FaultInjection(gym.make("phri_envs/KR5HumanAdversary-v0"), faults=())
 

@@ -243,7 +243,6 @@ class FaultInjection(gym.Wrapper, gym.utils.RecordConstructorArgs):
             raise ValueError("env: FaultInjection needs a robot env (phri_envs/KR5Collab-v0 "
                              "or phri_envs/LWR4Energy-v0), unshielded")
         self.faults: tuple[Fault, ...] = tuple(faults)
-        names = [f.name for f in self.faults]
         for fault in self.faults:
             if not isinstance(fault, Fault):
                 raise ValueError(f"faults: expected Fault specs ({sorted(FAULT_KINDS)}), "
@@ -251,6 +250,7 @@ class FaultInjection(gym.Wrapper, gym.utils.RecordConstructorArgs):
             if robot not in fault.robots:
                 raise ValueError(f"faults: {fault.kind} applies to {list(fault.robots)}, "
                                  f"not to {robot!r}")
+        names = [f.name for f in self.faults]
         if len(set(names)) != len(names):
             raise ValueError(f"faults: names must be distinct, got {names}")
         self.robot_name: str = robot
