@@ -873,6 +873,13 @@ class HumanDriver:
         self._seg_qpos = np.array([handles.segment_qpos[seg] for seg in SEGMENTS])
         self._seg_mocap = np.array([handles.segment_mocap[seg] for seg in SEGMENTS])
         self._seg_pos_index = (self._seg_qpos[:, None] + np.arange(3)).ravel()
+        self._seg_vel_index = (
+            np.array([handles.segment_dof[seg] for seg in SEGMENTS])[:, None] + np.arange(3)
+        ).ravel()
+        self._seg_row = {seg: i for i, seg in enumerate(SEGMENTS)}
+        # Each tracker's one-step model, one row per segment: Phi (row-major) and the gain.
+        self._phi = np.array([self.trackers[seg].Phi.ravel() for seg in SEGMENTS])
+        self._gain = np.array([self.trackers[seg]._gain for seg in SEGMENTS])
         # Squared offset from which the force cap could clip (with a margin for rounding).
         self._cap_sq_m2 = np.array(
             [(0.999 * self.trackers[seg].max_offset_m) ** 2 for seg in SEGMENTS])
@@ -989,14 +996,13 @@ class HumanDriver:
                     goals[seg] = SegmentGoal(p, (p - earlier[seg][0]) / delta_s, q, 0.0)
         out: dict[str, FloatArray] = {}
         dt = self.control_dt_s
-        for seg, goal in goals.items():
-            x = h.segment_pos(data, seg)
-            v = h.segment_vel(data, seg)
-            last_p, last_v = self._last_goal.get(seg, (x, v))
-            # The desired state now: last step's goal, continued if it is stale.
-            u = self.trackers[seg].target(
-                x, v, goal.pos_m, goal.vel_m_s, last_p, last_v, goal.feedback
-            )
+        segments = list(goals)
+        rows = [self._seg_row[seg] for seg in segments]
+        x_all = data.qpos[self._seg_pos_index].reshape(-1, 3)[rows]
+        v_all = data.qvel[self._seg_vel_index].reshape(-1, 3)[rows]
+        u_all = self._weld_targets(segments, goals, x_all, v_all)
+        for i, (seg, goal) in enumerate(goals.items()):
+            x, v, u = x_all[i], v_all[i], u_all[i]
             side = seg.rsplit("_", 1)[-1]
             command = hands.get(side) if seg.startswith("hand") else None
             if command is not None and command.force_n is not None:
@@ -1009,14 +1015,15 @@ class HumanDriver:
                 )
             data.mocap_quat[h.segment_mocap[seg]] = quat
             new_goal = (np.asarray(goal.pos_m, float), np.asarray(goal.vel_m_s, float))
-            last_goal = self._last_goal.get(seg)
-            if last_goal is None or not (
-                np.array_equal(new_goal[0], last_goal[0])
-                and np.array_equal(new_goal[1], last_goal[1])
-            ):
-                key = None  # not steady: the next step's targets differ
             if goal.feedback != 0.0 or goal.hold_orientation:
                 key = None
+            if key is not None:
+                last_goal = self._last_goal.get(seg)
+                if last_goal is None or not (
+                    np.array_equal(new_goal[0], last_goal[0])
+                    and np.array_equal(new_goal[1], last_goal[1])
+                ):
+                    key = None  # not steady: the next step's targets differ
             self._last_goal[seg] = new_goal
             self._last_quat[seg] = np.asarray(goal.quat, dtype=float)
             out[seg] = u
@@ -1032,6 +1039,45 @@ class HumanDriver:
         else:
             self._steady_key = self._steady = None
         return out
+
+    def _weld_targets(
+        self,
+        segments: list[str],
+        goals: dict[str, SegmentGoal],
+        x_all: FloatArray,
+        v_all: FloatArray,
+    ) -> FloatArray:
+        """:meth:`WeldTracker.target` of every segment at once (rows of ``segments``).
+
+        The same element-wise operations as the tracker's, so the same bits; a segment
+        whose target the force cap could clip (checked with a margin) goes through the
+        tracker itself.
+        """
+        rows = [self._seg_row[seg] for seg in segments]
+        pos = np.array([goals[seg].pos_m for seg in segments], dtype=np.float64)
+        vel = np.array([goals[seg].vel_m_s for seg in segments], dtype=np.float64)
+        last_p = np.empty_like(pos)
+        last_v = np.empty_like(vel)
+        for i, seg in enumerate(segments):
+            last = self._last_goal.get(seg)
+            last_p[i], last_v[i] = (x_all[i], v_all[i]) if last is None else last
+        feedback = np.array([[goals[seg].feedback] for seg in segments], dtype=np.float64)
+        x0 = feedback * x_all + (1.0 - feedback) * last_p
+        v0 = feedback * v_all + (1.0 - feedback) * last_v
+        phi = self._phi[rows]
+        gain = self._gain[rows]
+        pred_x = phi[:, 0:1] * x0 + phi[:, 1:2] * v0
+        pred_v = phi[:, 2:3] * x0 + phi[:, 3:4] * v0
+        u = gain[:, 0:1] * (pos - pred_x) + gain[:, 1:2] * (vel - pred_v)
+        offset = u - x_all
+        near_cap = np.einsum("ij,ij->i", offset, offset) >= self._cap_sq_m2[rows]
+        for i in np.flatnonzero(near_cap):
+            seg = segments[i]
+            u[i] = self.trackers[seg].target(
+                x_all[i], v_all[i], pos[i], vel[i], last_p[i], last_v[i],
+                float(feedback[i, 0]),
+            )
+        return u
 
     def _steady_output(self, data: mujoco.MjData, key: tuple) -> dict[str, FloatArray] | None:
         """The targets of a command repeated at steady state, or None to compute them.
