@@ -114,3 +114,15 @@ def test_a_suite_out_of_the_quick_default_runs_only_when_named(
     assert "| slow | skipped |" in (tmp_path / "a" / "summary.md").read_text()
     assert cli.main(["--suite", "slow", "--out", str(tmp_path / "b")]) == 0
     assert (tmp_path / "b" / "slow.csv").exists()
+
+
+def test_parallel_map_keeps_the_order_in_processes_and_inline(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    from phri_envs.bench.parallel import parallel_map
+
+    monkeypatch.setenv("PHRI_BENCH_BAR", "0")
+    items = [-3, 1, -2, 5]
+    assert parallel_map(abs, items, workers=2) == [3, 1, 2, 5]
+    assert parallel_map(abs, items, workers=1) == [3, 1, 2, 5]
+    with pytest.raises(ValueError, match="workers"):
+        parallel_map(abs, items, workers=0)
