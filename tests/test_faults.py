@@ -252,3 +252,25 @@ def test_faulted_shielded_env_pickles_mid_episode(robot: str) -> None:
             reference = rollout
     for a, b in zip(reference, rollout, strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+def test_faults_suite_runs_end_to_end(monkeypatch: pytest.MonkeyPatch, tmp_path) -> None:
+    """The phri-bench "faults" suite on short episodes: one row per condition, same keys,
+    its tables and figure; every cycle of a QP failure is a braking step."""
+    from baselines import suite_faults
+    from phri_envs.bench.suite import SuiteOptions
+
+    monkeypatch.setattr(suite_faults, "QUICK_SCENARIOS",
+                        {"kr5": (("ee_hit", 0.2),), "lwr4": (("paper", 1.0),)})
+    result = suite_faults.run(SuiteOptions(quick=True, seeds=(0, 1), workers=1,
+                                           out_dir=tmp_path))
+    n = sum(len(c) for c in suite_faults.CONDITIONS.values())
+    assert result.name == "faults" and len(result.rows) == n
+    assert len({tuple(r) for r in result.rows}) == 1
+    by = {(r["robot"], r["condition"]): r for r in result.rows}
+    assert by[("kr5", "none")]["fault_active_fraction"] == 0.0
+    assert by[("kr5", "current_noise_x5")]["fault_active_fraction"] == 1.0
+    qp = by[("lwr4", "qp_solver_failure")]
+    failing_steps = round(qp["fault_active_fraction"] * qp["duration_s"] / 0.015)
+    assert failing_steps > 0 and qp["qp_braking_steps"] >= failing_steps
+    assert "| ft_dropout_nan |" in result.summary_md and result.figures[0].exists()
