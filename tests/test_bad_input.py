@@ -5,6 +5,7 @@ failing at ``gymnasium.make``; and simulator trouble truncating instead of raisi
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -197,9 +198,12 @@ def test_interface_parameters_fail_at_construction() -> None:
 
 @pytest.mark.parametrize("env_id", ROBOT_IDS)
 @pytest.mark.parametrize("corruption", ["nan_qvel", "huge_qvel", "nan_qpos"])
-def test_instability_truncates_with_sim_unstable(env_id: str, corruption: str) -> None:
+def test_instability_truncates_with_sim_unstable(env_id: str, corruption: str,
+                                                 tmp_path: Path,
+                                                 monkeypatch: pytest.MonkeyPatch) -> None:
     """A non-finite or absurd state ends the episode with ``sim_unstable``, never an
     exception, behind the paper's shield too; the next reset starts a clean episode."""
+    monkeypatch.chdir(tmp_path)  # MuJoCo logs its warnings to ./MUJOCO_LOG.TXT
     base = gym.make(env_id, scenario="random")
     env = DetectorShield(base) if "KR5" in env_id else EnergyShield(base)
     policy = phri_envs.control.paper_policy(env)
