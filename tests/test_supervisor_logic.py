@@ -159,3 +159,18 @@ def test_params_validation() -> None:
         SupervisorParams(current_hpf=THRESHOLD, current_lpf=LPF, monitored_joints=(0, 1))
     with pytest.raises(ValueError, match="force_hpf_threshold_n"):
         SupervisorParams(current_hpf=THRESHOLD, current_lpf=LPF, force_hpf_threshold_n=0.0)
+
+
+def test_a_new_strike_on_the_stopped_robot_is_reported_once() -> None:
+    rig = Rig()
+    rig.step()
+    spike = np.array([0.8, 0.0, 0.0, 0.0, 0.0, 0.0])
+    assert rig.step(extra_current=spike).detection == "body_collision"
+    quiet = [rig.step() for _ in range(int(0.6 / TC))]
+    assert all(o.mode == "body_collision_stop" and o.detection == "none" for o in quiet)
+    # A second strike 0.6 s after the first: reported, the robot stays stopped.
+    out = rig.step(extra_current=spike)
+    assert out.detection == "body_collision" and out.mode == "body_collision_stop"
+    # Its bounce 0.1 s later is the same strike: not reported again.
+    outs = [rig.step() for _ in range(int(0.1 / TC))] + [rig.step(extra_current=spike)]
+    assert all(o.detection == "none" for o in outs)

@@ -37,6 +37,9 @@ F/T wrench, and the command it sends itself):
   is too brief for the residual's threshold, which must sit above the residual's baseline
   during guidance.
 
+While the robot is stopped, a new strike (the high-pass filters crossing their thresholds
+after ``redetect_quiet_s`` of quiet) is reported as a detection of its own; the mode stays.
+
 The task itself is the caller's (a policy, or the paper's kinematic control): in the
 ``task`` mode its command passes through; in every other mode the supervisor replaces it.
 The thresholds of eqs. (8) and (10) and eps_r are the simulated robot's calibrated values
@@ -76,6 +79,9 @@ MODES: tuple[str, ...] = (
 )
 
 #: Detection events, as in DESIGN.md's ``detection`` info key.
+_STOP_MODES = frozenset({"body_collision_stop", "ee_collision_stop",
+                         "collaboration_collision_stop"})
+
 DETECTIONS: tuple[str, ...] = (
     "none",
     "body_collision",
@@ -136,6 +142,13 @@ class SupervisorParams:
             to the admittance's, an acceleration far outside the nominal motion the
             thresholds (8) were calibrated on, and the currents answer it over the servo's
             rise time (an estimate: 0.1 s, about 3 cycles of latency and rise time).
+        redetect_quiet_s: while the robot is stopped, a new impact (the high-pass of the
+            currents or of the force above its threshold) after the high-pass filters were
+            quiet this long (s), and every contact signal with them (the currents' low-pass,
+            the force low-pass on a stopped end effector), is reported as a detection of its
+            own: a second strike on a stopped robot (0.5 s, an estimate: longer than a
+            strike's bounces, shorter than the time between two deliberate moves of a
+            person).
         regrasp_s: after a release, a hand taking the tool again within this time (s) is the
             same collaboration, even with an impact (an estimate).
         accel_hold_cycles: the |q_r_ddot| of eqs. (8), (10) is the largest of the last this
@@ -159,6 +172,7 @@ class SupervisorParams:
     accel_hold_cycles: int = 3
     ee_force_fraction: float = 0.5
     regrasp_s: float = 0.5
+    redetect_quiet_s: float = 0.5
     collaboration_current_hpf: bool = True
     collaboration_hpf_settle_s: float = 0.1
     cycle_s: float = RSI_PERIOD_S
@@ -181,6 +195,8 @@ class SupervisorParams:
             raise ValueError(f"accel_hold_cycles: must be >= 1, got {self.accel_hold_cycles}")
         if self.resume_quiet_s < 0 or self.resume_after_release_s < 0:
             raise ValueError("resume_quiet_s, resume_after_release_s: must be >= 0")
+        if self.redetect_quiet_s < 0 or self.collaboration_hpf_settle_s < 0:
+            raise ValueError("redetect_quiet_s, collaboration_hpf_settle_s: must be >= 0")
 
 
 @dataclass(frozen=True)
@@ -244,6 +260,7 @@ class KR5Supervisor:
         self._quiet_s = 0.0
         self._release_s = 0.0
         self._collab_s = 0.0
+        self._impact_quiet_s = 0.0
         self._last_current = np.zeros(model.nq)
         self._last_command = np.zeros(model.nq)
         self._prev_command = np.zeros(model.nq)
@@ -263,6 +280,7 @@ class KR5Supervisor:
         self._quiet_s = 0.0
         self._release_s = 0.0
         self._collab_s = 0.0
+        self._impact_quiet_s = 0.0
         self._last_current = current.copy()
         self._last_command = np.zeros(self.model.nq)
         self._prev_command = np.zeros(self.model.nq)
@@ -357,6 +375,20 @@ class KR5Supervisor:
             self._quiet_s = 0.0 if (residual_hit or force_soft) else self._quiet_s + p.cycle_s
             if self._quiet_s >= p.resume_quiet_s:
                 mode = "task"
+        # A new impact on the stopped robot is reported too (the mode stays): a strike
+        # after every contact signal was quiet for ``redetect_quiet_s`` (an extended
+        # contact's changes of force are that contact, not a new one).
+        impact_now = force_hit or hpf_hit
+        contact_now = impact_now or lpf_hit or (mode == "ee_collision_stop" and force_soft)
+        if (detection == "none" and mode == self.mode and mode in _STOP_MODES and impact_now
+                and self._impact_quiet_s >= p.redetect_quiet_s):
+            if mode == "collaboration_collision_stop" and force_soft:
+                detection = "collision_during_collaboration"
+            elif force_hit or force_impact:
+                detection = "ee_collision"
+            else:
+                detection = "body_collision"
+        self._impact_quiet_s = 0.0 if contact_now else self._impact_quiet_s + p.cycle_s
 
         if mode == "task" and self.mode == "task":
             command = nominal

@@ -67,9 +67,11 @@ class EventLabel:
         contact_end_s: last one so far (s), None if none.
         contact_class: the detection a correct detector should report for this event's
             contact (:data:`CONTACT_CLASSES`): soft pushes ``"intentional_contact"``; hits
-            on the tool ``"ee_collision"``; hits on a link ``"body_collision"``, or
-            ``"collision_during_collaboration"`` while another person pushes the tool; blocks
-            by the robot body touched; ``"none"`` for events without a contact.
+            whose first contact is on the end effector (``tool``, ``mini45``: the bodies
+            behind the F/T sensor) ``"ee_collision"``, wherever they aimed; other hits
+            ``"body_collision"``, or ``"collision_during_collaboration"`` when they begin
+            while another person pushes the tool; blocks by the robot bodies touched;
+            ``"none"`` for events without a contact.
         robot_bodies: the robot bodies the person touched during the event.
         started: the event has started.
         finished: the event has ended.
@@ -168,6 +170,7 @@ class _Record:
     contact_start_s: float | None = None
     contact_end_s: float | None = None
     bodies: set[str] = field(default_factory=set)
+    first_bodies: frozenset[str] = frozenset()
     direction: tuple[float, float, float] | None = None
 
 
@@ -433,6 +436,7 @@ class ScenarioRunner:
         # A contact seen now happened during the last control step (or now).
         if record.contact_start_s is None:
             record.contact_start_s = t_s
+            record.first_bodies = frozenset(bodies)
         record.contact_end_s = t_s
         record.bodies |= set(bodies)
 
@@ -480,19 +484,20 @@ class ScenarioRunner:
         if e.kind == "soft_push":
             return "intentional_contact"
         if e.kind == "hit":
-            if e.target == "tool":
+            # Where the strike landed (the bodies of its first contact), not where it aimed:
+            # a hand aimed at the tool that meets the wrist is a body collision.
+            on_ee = r.first_bodies <= _EE_BODIES if r.first_bodies else e.target == "tool"
+            if on_ee:
                 return "ee_collision"
-            start, end = self._contact_window(r)
+            start, _ = self._contact_window(r)
             for other in self._records:
                 if isinstance(other.event, SoftPush) and other.event.human != e.human:
                     o_start, o_end = self._contact_window(other)
-                    if o_start <= end and start <= o_end:
+                    if o_start <= start <= o_end:
                         return "collision_during_collaboration"
             return "body_collision"
         if e.kind == "block":
             if not r.bodies:
                 return "ee_collision"
-            last_link = f"link{self._robot.n_links}" if self._robot is not None else ""
-            ee = _EE_BODIES | {last_link}
-            return "ee_collision" if r.bodies <= ee else "body_collision"
+            return "ee_collision" if r.bodies <= _EE_BODIES else "body_collision"
         return "none"

@@ -2,8 +2,8 @@
 
 Contact classes (DESIGN.md's ``detection`` names):
 
-- ``ee_collision``: an accidental contact on the end effector (``tool``, ``mini45``,
-  ``link6``) while no intentional contact is going on;
+- ``ee_collision``: an accidental contact on the end effector (``tool``, ``mini45``: the
+  bodies behind the F/T sensor) while no intentional contact is going on;
 - ``body_collision``: an accidental contact on another robot body;
 - ``intentional_contact``: an intentional contact (a person taking the tool);
 - ``collision_during_collaboration``: an accidental contact on the robot while an
@@ -44,8 +44,9 @@ CLASSES: tuple[str, ...] = (
     "collision_during_collaboration",
 )
 
-#: Robot bodies that count as the end effector.
-END_EFFECTOR_BODIES: frozenset[str] = frozenset({"tool", "mini45", "link6", "link7"})
+#: Robot bodies that count as the end effector: those behind the KR5's F/T sensor (the
+#: sensor sees a contact on them; a contact on the flange link ``link6`` it does not).
+END_EFFECTOR_BODIES: frozenset[str] = frozenset({"tool", "mini45"})
 
 
 @dataclass(frozen=True)
