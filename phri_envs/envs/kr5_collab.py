@@ -72,7 +72,11 @@ it never ends by itself: wrap it in ``gymnasium.wrappers.TimeLimit``.
 - ``render_mode`` (None, "rgb_array" or "human"; see ``phri_envs.envs.base.PhriEnv``).
 
 ## Version History
-- v0: initial release.
+- v0: initial release (pre-release package: changes kept under v0, listed here). Later,
+  without a change of spaces or rewards: ground truth names as intentional only a soft
+  push's hand on the end effector (an elbow meeting the wrist during the reach is an
+  accidental contact), hits are classed by where they landed; idle human segments sleep
+  (same motion, faster).
 """
 
 from __future__ import annotations
