@@ -87,13 +87,12 @@ def test_out_of_range_actions_are_clipped_and_flagged(env_id: str) -> None:
             infos.append(info)
         return out, infos
 
-    at_limit, _ = run(1.0)
+    at_limit, infos_at = run(1.0)
     beyond, infos_beyond = run(3.0)
     for a, b in zip(at_limit, beyond, strict=True):
         np.testing.assert_array_equal(a, b)
-    # (Exactly at the float32 bound the KR5 may flag a joint: float32(v_max) > v_max.)
-    _, infos_inside = run(0.99)
-    assert not any(info["command_clipped"] for info in infos_inside)
+    # At the float32 bound itself (which rounds up on some KR5 joints) nothing is flagged.
+    assert not any(info["command_clipped"] for info in infos_at)
     for info in infos_beyond:
         assert info["command_clipped"] is True
         np.testing.assert_array_equal(info["command_clipped_joints"],

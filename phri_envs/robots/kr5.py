@@ -268,7 +268,8 @@ class KR5Interface:
             )
             cmd = (cmd - q_ref_then) / self.params.cycle_s
         limit = self.speed_limits_rad_s
-        clipped = np.abs(cmd) > limit
+        # A command at the float32 action bound (rounded up on some joints) is in range.
+        clipped = np.abs(cmd) > np.maximum(limit, limit.astype(np.float32))
         q_r_dot = np.clip(cmd, -limit, limit)
         self.last_command_rad_s = q_r_dot
         self._pending.append(q_r_dot)
