@@ -116,7 +116,8 @@ class KR5CollabEnv(PhriEnv):
             raise ValueError(f"task_wait_tolerance_m: must be > 0, got {task_wait_tolerance_m}")
         self.task_wait_tolerance_m = task_wait_tolerance_m
         self.world.reset()
-        home_flange = self.data.site("flange").xpos.copy()
+        self._flange_site = self.model.site("flange").id
+        home_flange = self.data.site_xpos[self._flange_site].copy()
         self.task_path = RestToRestPath.through(
             home_flange + np.asarray(TASK_CORNERS_FROM_HOME_M),
             TASK_SPEED_M_S, TASK_ACCEL_M_S2, dwell_s=TASK_DWELL_S,
@@ -159,7 +160,7 @@ class KR5CollabEnv(PhriEnv):
         report = self.robot.send(check_action(self, action))
         self._simulate()
         self.robot.read()
-        error_m = float(np.linalg.norm(self.data.site("flange").xpos - self._target))
+        error_m = float(np.linalg.norm(self.data.site_xpos[self._flange_site] - self._target))
         wanted = 1.0 if error_m < self.task_wait_tolerance_m else 0.0
         step = self.dt / TASK_CLOCK_RAMP_S
         self._clock_rate = float(np.clip(wanted, self._clock_rate - step, self._clock_rate + step))
