@@ -190,7 +190,7 @@ def test_point_c_terms_are_those_of_the_tool_point_nearest_the_sensed_human_poin
         axis = rot[:, 2]
         human = HumanSensing(0.2, rng.normal(size=3), point_m=tip + 0.2 * axis)
         *_, J_e, jdot_qdot_e = qp._terms(q, q_dot)
-        n, J_c, a_c, point = qp._energy_point(human, q_dot, J_e, jdot_qdot_e)
+        n, J_c, a_c, point, _ = qp._energy_point(human, q_dot, J_e, jdot_qdot_e)
         np.testing.assert_allclose(point, tip, atol=1e-12)
         np.testing.assert_allclose(n, axis, atol=1e-12)
         np.testing.assert_allclose(J_c, PIN.frame_jacobian(q, "tool_tip")[:3], atol=1e-12)
@@ -202,8 +202,9 @@ def test_point_c_terms_are_those_of_the_tool_point_nearest_the_sensed_human_poin
     side = flange + 0.05 * rot[:, 2] + 0.3 * rot[:, 0]
     qp = controller()
     *_, J_e, jdot_qdot_e = qp._terms(q, np.zeros(7))
-    n, _, _, point = qp._energy_point(HumanSensing(0.275, [0.0, 0.0, 1.0], point_m=side),
-                                      np.zeros(7), J_e, jdot_qdot_e)
+    sensed = HumanSensing(0.4, [0.0, 0.0, 1.0], point_m=side)
+    n, _, _, point, d_now = qp._energy_point(sensed, np.zeros(7), J_e, jdot_qdot_e)
+    assert d_now == pytest.approx(0.3 - 0.025, abs=1e-12)  # from C now, not the stale 0.4
     np.testing.assert_allclose(n, rot[:, 0], atol=1e-12)
     np.testing.assert_allclose(point, flange + 0.05 * rot[:, 2] + 0.025 * rot[:, 0],
                                atol=1e-12)
@@ -221,7 +222,7 @@ def test_the_bound_of_eq_15_holds_at_point_c() -> None:
         if r.status != "optimal":
             continue
         *_, J_e, jdot_qdot_e = qp._terms(s.q, s.q_dot)
-        n, J_c, a_c, _ = qp._energy_point(human, s.q_dot, J_e, jdot_qdot_e)
+        n, J_c, a_c, *_ = qp._energy_point(human, s.q_dot, J_e, jdot_qdot_e)
         dt = qp.params.delta_t_s
         M = PIN.mass_matrix(s.q)
         drift = PIN.bias_forces(s.q + dt * s.q_dot, s.q_dot) - PIN.bias_forces(s.q, s.q_dot)
