@@ -86,12 +86,14 @@ class LinearFilter:
         sample = np.asarray(x, dtype=float)
         if sample.shape != (self.n_channels,):
             raise ValueError(f"x: expected shape ({self.n_channels},), got {sample.shape}")
-        self._x = np.roll(self._x, 1, axis=0)
+        # Shift the histories by one sample in place (NumPy copies overlapping slices
+        # safely); np.roll would allocate and cost several times more.
+        self._x[1:] = self._x[:-1]
         self._x[0] = sample
         y = self.b @ self._x
         if self.a.size > 1:
             y = y - self.a[1:] @ self._y[: self.a.size - 1]
-            self._y = np.roll(self._y, 1, axis=0)
+            self._y[1:] = self._y[:-1]
             self._y[0] = y
         self.output = y
         return y

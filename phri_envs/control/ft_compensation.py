@@ -44,19 +44,32 @@ class ToolCompensation:
     def weight_in_sensor(self, q_rad: FloatArray) -> FloatArray:
         """The tool's weight as the sensor reads it at ``q_rad`` (N, N m; sensor frame)."""
         _, R = self.model.frame_pose(q_rad, self.sensor_frame)
-        force = R.T @ (self.tool_mass_kg * GRAVITY_WORLD)
-        return np.concatenate([force, np.cross(self.tool_com_sensor_m, force)])
+        return self._weight(R)
+
+    def _weight(self, R_world_sensor: FloatArray) -> FloatArray:
+        f = R_world_sensor.T @ (self.tool_mass_kg * GRAVITY_WORLD)
+        c = self.tool_com_sensor_m
+        # c x f written out: np.cross costs ~15 us on 3-vectors, a tenth of a cycle's budget.
+        return np.array([f[0], f[1], f[2], c[1] * f[2] - c[2] * f[1],
+                         c[2] * f[0] - c[0] * f[2], c[0] * f[1] - c[1] * f[0]])
 
     def zero(self, q_rad: FloatArray, wrench_sensor: FloatArray) -> None:
         """Zero the sensor with no contact: what is left besides the weight is bias."""
         self.bias = np.asarray(wrench_sensor, dtype=float) - self.weight_in_sensor(q_rad)
 
+    def external(self, q_rad: FloatArray, wrench_sensor: FloatArray
+                 ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The human's wrench in the sensor frame and in world axes (moment about the sensor
+        origin; N, N m), and the sensor's orientation R (world <- sensor), from one
+        forward-kinematics pass."""
+        _, R = self.model.frame_pose(q_rad, self.sensor_frame)
+        local = np.asarray(wrench_sensor, dtype=float) - self._weight(R) - self.bias
+        return local, np.concatenate([R @ local[:3], R @ local[3:]]), R
+
     def external_in_sensor(self, q_rad: FloatArray, wrench_sensor: FloatArray) -> FloatArray:
         """The human's wrench in the sensor frame (N, N m)."""
-        return np.asarray(wrench_sensor, dtype=float) - self.weight_in_sensor(q_rad) - self.bias
+        return self.external(q_rad, wrench_sensor)[0]
 
     def external_in_world(self, q_rad: FloatArray, wrench_sensor: FloatArray) -> FloatArray:
         """The human's wrench in world axes, moment about the sensor origin (N, N m)."""
-        _, R = self.model.frame_pose(q_rad, self.sensor_frame)
-        local = self.external_in_sensor(q_rad, wrench_sensor)
-        return np.concatenate([R @ local[:3], R @ local[3:]])
+        return self.external(q_rad, wrench_sensor)[1]

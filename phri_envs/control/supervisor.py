@@ -305,8 +305,8 @@ class KR5Supervisor:
         q_r_ddot = np.max(self._accels, axis=0)
         tau_hpf = p.current_hpf(q_r_dot, q_r_ddot)
         tau_lpf = p.current_lpf(q_r_dot, q_r_ddot)
-        wrench_world = self.tool.external_in_world(q, wrench_sensor)
-        f_sensor = self.tool.external_in_sensor(q, wrench_sensor)[:3]
+        wrench_local, wrench_world, R_world_sensor = self.tool.external(q, wrench_sensor)
+        f_sensor = wrench_local[:3]
         f_hpf = float(np.linalg.norm(self._f_hpf(f_sensor)))
         f_lpf_sensor = self._f_lpf(f_sensor)
         f_lpf = float(np.linalg.norm(f_lpf_sensor))
@@ -395,7 +395,6 @@ class KR5Supervisor:
         elif mode in ("collaboration", "release"):
             # Eq. (19) on the low-passed force of eq. (13): the raw force carries the
             # contact's stiffness at frequencies the 83 Hz loop cannot follow.
-            _, R_world_sensor = self.model.frame_pose(q, self.tool.sensor_frame)
             command = self.admittance(q, R_world_sensor @ f_lpf_sensor)
         else:
             command = np.zeros(self.model.nq)
