@@ -71,7 +71,7 @@ class KR5PaperPolicy:
         if self._last_action is None:
             self.controller.reset(q)
         else:
-            overridden = not np.allclose(received, self._last_action, atol=1e-3)
+            overridden = float(np.max(np.abs(received - self._last_action))) > 1e-3
             if overridden:
                 # Someone else drives the robot: be ready to restart from here, softly.
                 self.controller.reset(q)  # eq. (20): q_d = q at the restart
