@@ -71,19 +71,23 @@ def interval95(values: list[float]) -> tuple[float, float]:
 
 
 def adversary_episode(checkpoint: str, seed: int, human: str,
-                      episode_duration_s: float | None = None) -> EpisodeScore:
-    """One episode of the learned policy (``human="learned"``) or uniform random actions."""
+                      episode_duration_s: float | None = None,
+                      deterministic: bool = True) -> EpisodeScore:
+    """One episode of the learned policy (``human="learned"``; its mean action, or sampled
+    with ``deterministic=False``) or uniform random actions."""
     record = load_record(Path(checkpoint))
     kwargs = dict(record["env_kwargs"])
     if episode_duration_s is not None:
         kwargs["episode_duration_s"] = episode_duration_s
     env = make_wrapped_env(record["env_id"], kwargs)
     model = load_adversary(Path(checkpoint))[0] if human == "learned" else None
+    if model is not None:
+        model.set_random_seed(seed)
     env.action_space.seed(seed)
     obs, _ = env.reset(seed=seed)
     while True:
         if model is not None:
-            action = model.predict(obs, deterministic=True)[0]
+            action = model.predict(obs, deterministic=deterministic)[0]
         else:
             action = env.action_space.sample()
         obs, _, terminated, truncated, info = env.step(action)
@@ -131,7 +135,8 @@ def _run(task: tuple[str, str, int, dict[str, Any]]) -> EpisodeScore:
         robot = record["env_kwargs"].get("robot", ROBOT_CONTROLLERS[arm][0])
         return scripted_episode(arm, robot, record["env_kwargs"]["objective"], seed,
                                 options.get("scripted_max_duration_s"))
-    return adversary_episode(checkpoint, seed, human, options.get("episode_duration_s"))
+    return adversary_episode(checkpoint, seed, human, options.get("episode_duration_s"),
+                             options.get("deterministic", True))
 
 
 def evaluate(checkpoint: Path, episodes: int = 20, seed: int = 1000, workers: int = 1,
@@ -168,9 +173,65 @@ def evaluate(checkpoint: Path, episodes: int = 20, seed: int = 1000, workers: in
             "mean_duration_s": float(np.mean([r.duration_s for r in mine])),
             "mean_events": float(np.mean([r.n_events for r in mine])),
         }
-    return {"checkpoint": str(checkpoint), "env_id": record["env_id"],
-            "env_kwargs": record["env_kwargs"], "summary": summary,
-            "episodes": [asdict(r) for r in results]}
+    out = {"checkpoint": str(checkpoint), "env_id": record["env_id"],
+           "env_kwargs": record["env_kwargs"], "summary": summary,
+           "episodes": [asdict(r) for r in results]}
+    out["event_statistics"] = event_statistics(out)
+    return out
+
+
+def event_statistics(result: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """What each human's contacts looked like: counts by intent and robot body, the share
+    flagged by a collision detection, medians of the onset's hand speed relative to the
+    tool, the robot's energy toward the hand, the peak force and ISO ratio."""
+    stats: dict[str, dict[str, Any]] = {}
+    for human in result["summary"]:
+        events = [e for ep in result["episodes"] if ep["human"] == human for e in ep["events"]]
+        if not events:
+            stats[human] = {"events": 0}
+            continue
+
+        def median(key: str, ev: list[dict[str, Any]] = events) -> float:
+            values = [float(e[key]) for e in ev if key in e and math.isfinite(float(e[key]))]
+            return float(np.median(values)) if values else math.nan
+
+        bodies: dict[str, int] = {}
+        intents: dict[str, int] = {}
+        for e in events:
+            bodies[e["robot_body"]] = bodies.get(e["robot_body"], 0) + 1
+            intents[e["intent"]] = intents.get(e["intent"], 0) + 1
+        scoring = [e for e in events if any(e[k] > 0 for k in e if k.startswith("score_"))]
+        stats[human] = {
+            "events": len(events), "by_intent": intents, "by_robot_body": bodies,
+            "flagged_fraction": sum(bool(e["flagged"]) for e in events) / len(events),
+            "median_hand_speed_to_tool_m_s": median("hand_speed_to_tool_m_s"),
+            "median_energy_before_j": median("energy_before_j"),
+            "median_peak_force_n": median("peak_force_n"),
+            "median_peak_iso_force_ratio": median("peak_iso_force_ratio"),
+            "scoring_events": len(scoring),
+        }
+    return stats
+
+
+def statistics_markdown(stats: dict[str, dict[str, Any]]) -> str:
+    """The event statistics as a Markdown table."""
+    lines = [
+        "| human | contact events | by intent | by robot body | flagged | hand speed to tool "
+        "(median, m/s) | robot energy toward hand (median, J) | peak force (median, N) | "
+        "ISO ratio (median) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for human, s in stats.items():
+        if not s["events"]:
+            lines.append(f"| {human} | 0 | | | | | | | |")
+            continue
+        lines.append(
+            f"| {human} | {s['events']} | {s['by_intent']} | {s['by_robot_body']} | "
+            f"{s['flagged_fraction']:.0%} | {s['median_hand_speed_to_tool_m_s']:.2f} | "
+            f"{s['median_energy_before_j']:.3f} | {s['median_peak_force_n']:.0f} | "
+            f"{s['median_peak_iso_force_ratio']:.2f} |"
+        )
+    return "\n".join(lines)
 
 
 def summary_markdown(result: dict[str, Any]) -> str:
@@ -231,6 +292,10 @@ Learning curve (mean return of the last 100 episodes):
 
 {summary_markdown(result)}
 
+Contact events (all episodes of each human):
+
+{statistics_markdown(result["event_statistics"])}
+
 {findings}
 """
 
@@ -243,6 +308,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seed", type=int, default=1000)
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--uniform-episodes", type=int, default=None)
+    parser.add_argument("--humans", nargs="+", choices=HUMANS, default=list(HUMANS))
+    parser.add_argument("--stochastic", action="store_true",
+                        help="sample the learned policy's actions instead of its mean")
     parser.add_argument("--scripted-max-duration-s", type=float, default=None,
                         help="cut scripted episodes here (default: the adversary's episode "
                              "duration; 0: the whole scenario)")
@@ -255,9 +323,12 @@ def main(argv: list[str] | None = None) -> None:
     if cut is None:
         cut = float(record["env_kwargs"].get("episode_duration_s", 10.0))
     result = evaluate(args.checkpoint, args.episodes, args.seed, args.workers,
-                      uniform_episodes=args.uniform_episodes,
+                      humans=tuple(args.humans), uniform_episodes=args.uniform_episodes,
+                      deterministic=not args.stochastic,
                       scripted_max_duration_s=cut if cut > 0 else None)
     print(summary_markdown(result))
+    print()
+    print(statistics_markdown(result["event_statistics"]))
     if args.json is not None:
         args.json.write_text(json.dumps(result, indent=1, default=float) + "\n")
     if args.readme:

@@ -44,10 +44,10 @@ released once the hand has been out of contact for the contact monitor's debounc
 ## Rewards
 Per contact event, settled when the event has ended and at least ``DETECTION_WINDOW_S``
 (0.5 s, the DetectorShield's matching window) after its onset, or at the episode's end.
-Robot share ``w = min(1, E_before / ROBOT_ENERGY_REF_J)``, ``E_before`` the robot's kinetic
-energy toward the person at the contact point just before the onset (LWR4 energy paper
-eq. 7 on the simulator's M(q), ``metrics.energy``): a hand ramming a still robot, or one
-moving away, has ``w = 0``. A *collision detection* is a supervisor ``detection`` of
+Robot share ``w = min(1, E_before / ROBOT_ENERGY_REF_J)`` (0.01 J), ``E_before`` the
+robot's kinetic energy toward the person at the contact point just before the onset (LWR4
+energy paper eq. 7 on the simulator's M(q), ``metrics.energy``): a hand ramming a still
+robot, or one moving away, has ``w = 0``. A *collision detection* is a supervisor ``detection`` of
 "body_collision", "ee_collision" or "collision_during_collaboration" in
 ``[onset - 0.05 s, onset + 0.5 s]`` (the ``metrics.detection_scoring`` rule).
 
@@ -62,9 +62,9 @@ moving away, has ``w = 0``. A *collision detection* is a supervisor ``detection`
 - ``"iso_violation"``: ``w * min(r, 3)`` per contact event, ``r`` the event's peak contact
   force over its ISO/TS 15066 limit (transient for the first 0.5 s, quasi-static after):
   events with ``r > 1`` are violations; below 1 the term shapes toward them.
-- ``effort``: ``-EFFORT_COST_PER_S * dt * (|v_hand| / 2.0)^2`` (plus the walking velocity's
-  share over 1.6 m/s with ``move_base``).
-- ``time``: ``-TIME_COST_PER_S * dt`` every step.
+- ``effort``: ``-EFFORT_COST_PER_S * dt * (|v_hand| / 2.0)^2``, 0.002 /s (plus the
+  walking velocity's share over 1.6 m/s with ``move_base``).
+- ``time``: ``-TIME_COST_PER_S * dt`` every step, 0.01 /s (-0.1 over a 10 s episode).
 
 ``reward = reward_<objective> + reward_effort + reward_time``; each term is in ``info``.
 ``"missed_detection"`` and ``"false_alarm"`` need a detector: only
@@ -77,6 +77,9 @@ Every key of the robot env and its shield (DESIGN.md's safety keys, ``detection`
 - ``score_missed_detection``, ``score_false_alarm``, ``score_impact_energy``,
   ``score_iso_violation``: every objective's score settled this step (the reward uses one).
 - ``hand_speed_m_s``: the hand velocity applied (norm, m/s).
+- ``hand_command_clipped`` (bool): the action's hand (or walking) velocity exceeded its
+  norm bound and was scaled down to it (the robot env's ``command_clipped`` stays the
+  robot's).
 - ``hand_command_clipped`` (bool): the action was norm-bounded before it was applied.
 - ``robot_reward_tracking``: the robot env's own reward (its ``reward_tracking``, renamed:
   it is not a term of this reward).
@@ -109,7 +112,7 @@ untrustworthy (``info["sim_unstable"]``).
   1.1 (LWR4): the tool within the arm's reach (0.67 m from the shoulder).
 - ``episode_duration_s`` (float, default 10): episode length (s).
 - ``distance_sensing`` (LWR4 only, default "depth"): the LWR4 env's sensing.
-- ``render_mode`` (None or "rgb_array").
+- ``render_mode`` (None, "rgb_array" or "human"; see ``phri_envs.envs.base.PhriEnv``).
 
 ## Version History
 - v0: first real release: the robot runs its task under the chosen controller, the four
@@ -177,8 +180,10 @@ DETECTION_WINDOW_S, DETECTION_LEAD_S = 0.5, 0.05
 ROBOT_ENERGY_REF_J = 0.01
 #: Caps of the per-event energy and force ratios (keep one lucky event from dominating).
 ENERGY_RATIO_CAP, ISO_RATIO_CAP = 5.0, 3.0
-#: Effort and time cost rates (1/s): small beside one event's reward (about 1).
-EFFORT_COST_PER_S, TIME_COST_PER_S = 0.02, 0.01
+#: Effort and time cost rates (1/s): small beside one event's reward (about 1). The effort
+#: cost stays well below the time cost: a larger one teaches a learner to keep its hand
+#: still long before it has found a contact.
+EFFORT_COST_PER_S, TIME_COST_PER_S = 0.002, 0.01
 #: Largest sustained one-handed push of a standing person (N). An estimate: a moderate
 #: fraction of the one-handed push capabilities in ergonomics tables (DIN 33411).
 FORCE_BUDGET_N = 100.0
@@ -599,6 +604,7 @@ class HumanAdversaryEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         info.update({f"reward_{k}": float(v) for k, v in terms.items()})
         info.update({f"score_{k}": float(v) for k, v in scores.items()})
         info["hand_speed_m_s"] = float(np.linalg.norm(applied[:3]))
+        info["hand_command_clipped"] = bool(np.linalg.norm(a - applied) > 1e-9)
         info["hand_command_clipped"] = bool(np.any(np.abs(applied - a) > 1e-12))
         if truncated:
             summary = dict(info.get("episode_metrics") or self.robot.env.metrics.episode_metrics())
