@@ -9,7 +9,7 @@ controller, both scored on the checkpoint's objective by
 detections (``policies.evaluate_adversary``). The scripted scenario is cut at the learned
 human's episode length, so both get the same time with the robot.
 
-Quick: 2 episodes per human of 3 s (about 15 s on 2 free cores). Full: one episode per seed
+Quick: 2 episodes per human of 6 s (about 15 s on a free core). Full: one episode per seed
 of ``options.seeds`` (seeds ``seeds[0]`` onward), 10 s each. Rows: one per (checkpoint,
 human, episode). Needs the ``rl`` extra (stable-baselines3) to load the checkpoints.
 """
@@ -21,7 +21,7 @@ from typing import Any
 
 from phri_envs.bench.suite import SuiteOptions, SuiteResult
 
-QUICK_EPISODES, QUICK_DURATION_S, FULL_DURATION_S = 2, 3.0, 10.0
+QUICK_EPISODES, QUICK_DURATION_S, FULL_DURATION_S = 2, 6.0, 10.0
 
 
 def run(options: SuiteOptions) -> SuiteResult:
