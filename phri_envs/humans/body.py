@@ -101,6 +101,34 @@ def rot_z(yaw_rad: float) -> FloatArray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+def norm3(vector: FloatArray) -> float:
+    """Euclidean norm of a float64 vector: ``np.linalg.norm``'s result, bit for bit (it is
+    ``sqrt(x.dot(x))`` there too), without its microseconds of argument handling."""
+    return math.sqrt(vector.dot(vector))
+
+
+_rot_cache: dict[float, tuple[FloatArray, FloatArray]] = {}
+
+
+def _yaw_frame(yaw_rad: float) -> tuple[FloatArray, FloatArray]:
+    """``(rot_z(yaw_rad), yaw_quat(yaw_rad))``, cached per heading and read-only (the
+    same bits as building them: a pure function of ``yaw_rad``)."""
+    frame = _rot_cache.get(yaw_rad)
+    if frame is None:
+        R = rot_z(yaw_rad)
+        q = yaw_quat(yaw_rad)
+        R.flags.writeable = False
+        q.flags.writeable = False
+        if len(_rot_cache) > 256:
+            _rot_cache.clear()
+        frame = _rot_cache[yaw_rad] = (R, q)
+    return frame
+
+
+_EYE3 = np.eye(3)
+_EYE3.flags.writeable = False
+
+
 def cross3(a: FloatArray | Sequence[float], b: FloatArray | Sequence[float]) -> FloatArray:
     """Cross product of two 3-vectors: ``np.cross``'s result, bit for bit, without its
     several microseconds of general-case overhead."""
@@ -112,7 +140,7 @@ def cross3(a: FloatArray | Sequence[float], b: FloatArray | Sequence[float]) -> 
 def rotation_between(a: FloatArray, b: FloatArray) -> FloatArray:
     """Smallest rotation (3 x 3) taking unit vector ``a`` onto unit vector ``b``."""
     axis = cross3(a, b)
-    sin = float(np.linalg.norm(axis))
+    sin = norm3(axis)
     cos = float(np.dot(a, b))
     if sin < 1e-9:
         if cos > 0.0:
@@ -123,9 +151,9 @@ def rotation_between(a: FloatArray, b: FloatArray) -> FloatArray:
             perp = cross3(a, [0.0, 1.0, 0.0])
         perp /= np.linalg.norm(perp)
         return 2.0 * np.outer(perp, perp) - np.eye(3)
-    k = axis / sin
-    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + sin * K + (1.0 - cos) * (K @ K)
+    k0, k1, k2 = (axis / sin).tolist()
+    K = np.array([[0.0, -k2, k1], [k2, 0.0, -k0], [-k1, k0, 0.0]])
+    return _EYE3 + sin * K + (1.0 - cos) * (K @ K)
 
 
 def slerp(q0: FloatArray, q1: FloatArray, s: float) -> FloatArray:
@@ -144,10 +172,11 @@ def slerp(q0: FloatArray, q1: FloatArray, s: float) -> FloatArray:
 
 def unit(vector: FloatArray) -> FloatArray:
     """``vector`` scaled to unit length (ValueError for a zero vector)."""
-    norm = float(np.linalg.norm(vector))
+    vector = np.asarray(vector, dtype=np.float64)
+    norm = norm3(vector.ravel()) if vector.ndim != 1 else norm3(vector)
     if norm < 1e-12:
         raise ValueError("cannot normalise a zero vector")
-    return np.asarray(vector, dtype=np.float64) / norm
+    return vector / norm
 
 
 # -- parameters read from the model ------------------------------------------------------
@@ -583,62 +612,132 @@ def arm_pose(
     Returns:
         ``{"upper_arm_<side>": (pos, quat), "forearm_<side>": ..., "hand_<side>": ...}``.
     """
-    arm = handles.arms[side]
-    R_person = rot_z(yaw_rad)
-    q_person = yaw_quat(yaw_rad)
+    c = _arm_frame(handles, side, yaw_rad)
     hand = np.asarray(hand_pos_m, dtype=np.float64)
     shoulder = np.asarray(shoulder_m, dtype=np.float64)
-    pole = R_person @ unit(ELBOW_POLE_IN_PERSON)
-    wrist_in_hand = np.array(arm.wrist_in_hand_m)
-    L1, L2 = arm.upper_arm_m, arm.forearm_m
+    pole = c.pole
+    d_min, d_max = c.dist_min_m, c.dist_max_m
+    l_diff_sq, l1_sq = c.l_diff_sq_m2, c.l1_sq_m2
 
     def solve(wrist: FloatArray) -> FloatArray:
         to_wrist = wrist - shoulder
-        dist = float(np.linalg.norm(to_wrist))
-        n = to_wrist / dist if dist > 1e-9 else R_person @ np.array([1.0, 0.0, 0.0])
-        d = min(max(dist, abs(L1 - L2) + 1e-4), L1 + L2 - 1e-6)
-        a = (L1 * L1 - L2 * L2 + d * d) / (2.0 * d)
-        h = math.sqrt(max(L1 * L1 - a * a, 0.0))
-        perp = pole - float(np.dot(pole, n)) * n
-        if np.linalg.norm(perp) < 1e-6:
-            perp = R_person @ np.array([-1.0, 0.0, 0.0])
-            perp = perp - float(np.dot(perp, n)) * n
-        perp = unit(perp)
+        dist = norm3(to_wrist)
+        n = to_wrist / dist if dist > 1e-9 else c.forward
+        d = min(max(dist, d_min), d_max)
+        a = (l_diff_sq + d * d) / (2.0 * d)
+        h = math.sqrt(max(l1_sq - a * a, 0.0))
+        perp = pole - float(pole.dot(n)) * n
+        norm = norm3(perp)
+        if norm < 1e-6:
+            perp = c.backward - float(c.backward.dot(n)) * n
+            perp = unit(perp)
+        else:
+            perp = perp / norm
         return shoulder + a * n + h * perp
 
     if hand_quat is not None:
         R_hand = mat_from_quat(hand_quat)
-        wrist = hand + R_hand @ wrist_in_hand
+        wrist = hand + R_hand @ c.wrist_in_hand
         elbow = solve(wrist)
     else:
-        reach_hand = float(np.linalg.norm(wrist_in_hand))
-        wrist = hand - reach_hand * unit(hand - shoulder)
+        reach_hand = c.reach_hand_m
+        wrist = hand - reach_hand * _unit(hand - shoulder)
         elbow = solve(wrist)
         for _ in range(6):
-            wrist = hand - reach_hand * unit(wrist - elbow)
+            wrist = hand - reach_hand * _unit(wrist - elbow)
             elbow = solve(wrist)
-    forearm_axis = unit(wrist - elbow)
-    upper_axis = unit(elbow - shoulder)
+    forearm_axis = _unit(wrist - elbow)
+    upper_axis = _unit(elbow - shoulder)
 
-    rest_upper = R_person @ np.array(arm.upper_arm_axis_rest)
-    rest_fore = R_person @ np.array(arm.forearm_axis_rest)
-    R_upper = rotation_between(rest_upper, upper_axis)
-    R_fore = rotation_between(rest_fore, forearm_axis)
-    q_upper = quat_mul(
-        quat_from_mat(R_upper), quat_mul(q_person, handles.rest_quat_in_base[f"upper_arm_{side}"])
-    )
-    q_fore = quat_mul(
-        quat_from_mat(R_fore), quat_mul(q_person, handles.rest_quat_in_base[f"forearm_{side}"])
-    )
+    R_fore = rotation_between(c.rest_fore, forearm_axis)
+    q_upper = quat_mul(quat_from_mat(rotation_between(c.rest_upper, upper_axis)), c.q_upper)
+    q_fore_turn = quat_from_mat(R_fore)
+    q_fore = quat_mul(q_fore_turn, c.q_fore)
     if hand_quat is None:
-        hand_quat = quat_mul(
-            quat_from_mat(R_fore), quat_mul(q_person, handles.rest_quat_in_base[f"hand_{side}"])
-        )
+        hand_quat = quat_mul(q_fore_turn, c.q_hand)
     return {
-        f"upper_arm_{side}": (shoulder + arm.upper_arm_com_m * upper_axis, q_upper),
-        f"forearm_{side}": (elbow + arm.forearm_com_m * forearm_axis, q_fore),
-        f"hand_{side}": (hand.copy(), np.asarray(hand_quat, dtype=np.float64)),
+        c.names[0]: (shoulder + c.upper_arm_com_m * upper_axis, q_upper),
+        c.names[1]: (elbow + c.forearm_com_m * forearm_axis, q_fore),
+        c.names[2]: (hand.copy(), np.asarray(hand_quat, dtype=np.float64)),
     }
+
+
+def _unit(vector: FloatArray) -> FloatArray:
+    """:func:`unit` of a 1-D float64 array (the same bits, less argument handling)."""
+    norm = norm3(vector)
+    if norm < 1e-12:
+        raise ValueError("cannot normalise a zero vector")
+    return vector / norm
+
+
+_POLE_UNIT_IN_PERSON = unit(ELBOW_POLE_IN_PERSON)
+
+
+@dataclass(frozen=True)
+class _ArmFrame:
+    """What :func:`arm_pose` needs of one arm at one heading, computed once (read-only
+    arrays; each built by the same operations as before, so the same bits)."""
+
+    names: tuple[str, str, str]
+    pole: FloatArray
+    forward: FloatArray
+    backward: FloatArray
+    wrist_in_hand: FloatArray
+    reach_hand_m: float
+    dist_min_m: float
+    dist_max_m: float
+    l_diff_sq_m2: float
+    l1_sq_m2: float
+    upper_arm_com_m: float
+    forearm_com_m: float
+    rest_upper: FloatArray
+    rest_fore: FloatArray
+    q_upper: FloatArray
+    q_fore: FloatArray
+    q_hand: FloatArray
+
+
+_arm_frames: dict[tuple[int, str, float], tuple[HumanHandles, _ArmFrame]] = {}
+
+
+def _arm_frame(handles: HumanHandles, side: str, yaw_rad: float) -> _ArmFrame:
+    """The cached :class:`_ArmFrame` of ``handles``' arm ``side`` at heading ``yaw_rad``
+    (the cache holds ``handles``, so its id is not reused while cached)."""
+    key = (id(handles), side, yaw_rad)
+    entry = _arm_frames.get(key)
+    if entry is not None and entry[0] is handles:
+        return entry[1]
+    arm = handles.arms[side]
+    R_person, q_person = _yaw_frame(yaw_rad)
+    L1, L2 = arm.upper_arm_m, arm.forearm_m
+    wrist_in_hand = np.array(arm.wrist_in_hand_m)
+    names = (f"upper_arm_{side}", f"forearm_{side}", f"hand_{side}")
+    frame = _ArmFrame(
+        names=names,
+        pole=R_person @ _POLE_UNIT_IN_PERSON,
+        forward=R_person @ np.array([1.0, 0.0, 0.0]),
+        backward=R_person @ np.array([-1.0, 0.0, 0.0]),
+        wrist_in_hand=wrist_in_hand,
+        reach_hand_m=float(np.linalg.norm(wrist_in_hand)),
+        dist_min_m=abs(L1 - L2) + 1e-4,
+        dist_max_m=L1 + L2 - 1e-6,
+        l_diff_sq_m2=L1 * L1 - L2 * L2,
+        l1_sq_m2=L1 * L1,
+        upper_arm_com_m=arm.upper_arm_com_m,
+        forearm_com_m=arm.forearm_com_m,
+        rest_upper=R_person @ np.array(arm.upper_arm_axis_rest),
+        rest_fore=R_person @ np.array(arm.forearm_axis_rest),
+        q_upper=quat_mul(q_person, handles.rest_quat_in_base[names[0]]),
+        q_fore=quat_mul(q_person, handles.rest_quat_in_base[names[1]]),
+        q_hand=quat_mul(q_person, handles.rest_quat_in_base[names[2]]),
+    )
+    for value in vars(frame).values():
+        if isinstance(value, np.ndarray):
+            value.flags.writeable = False
+    if len(_arm_frames) > 256:
+        _arm_frames.clear()
+    _arm_frames[key] = (handles, frame)
+    return frame
 
 
 def _weld_params(model: mujoco.MjModel, weld: str, body: int) -> WeldParams:
