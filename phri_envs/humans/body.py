@@ -107,13 +107,20 @@ def norm3(vector: FloatArray) -> float:
     return math.sqrt(vector.dot(vector))
 
 
-_rot_cache: dict[float, tuple[FloatArray, FloatArray]] = {}
+def _yaw_key(yaw_rad: float) -> float | tuple[str, float]:
+    """Cache key of a heading: the float itself, except that -0.0 and 0.0 (equal, with
+    different bits in their rotations) get keys of their own."""
+    return yaw_rad if yaw_rad != 0.0 else ("zero", math.copysign(1.0, yaw_rad))
+
+
+_rot_cache: dict[float | tuple[str, float], tuple[FloatArray, FloatArray]] = {}
 
 
 def _yaw_frame(yaw_rad: float) -> tuple[FloatArray, FloatArray]:
     """``(rot_z(yaw_rad), yaw_quat(yaw_rad))``, cached per heading and read-only (the
     same bits as building them: a pure function of ``yaw_rad``)."""
-    frame = _rot_cache.get(yaw_rad)
+    key = _yaw_key(yaw_rad)
+    frame = _rot_cache.get(key)
     if frame is None:
         R = rot_z(yaw_rad)
         q = yaw_quat(yaw_rad)
@@ -121,8 +128,20 @@ def _yaw_frame(yaw_rad: float) -> tuple[FloatArray, FloatArray]:
         q.flags.writeable = False
         if len(_rot_cache) > 256:
             _rot_cache.clear()
-        frame = _rot_cache[yaw_rad] = (R, q)
+        frame = _rot_cache[key] = (R, q)
     return frame
+
+
+def _cross_z(rate: float, b: FloatArray) -> FloatArray:
+    """``cross3([0, 0, rate], b)``, the same operations (so the same bits, signed zeros
+    included) for a float ``rate``."""
+    b0, b1, b2 = b.tolist()
+    return np.array([0.0 * b2 - rate * b1, rate * b0 - 0.0 * b2, 0.0 * b1 - 0.0 * b0])
+
+
+def _array_equal3(a: FloatArray, b: FloatArray) -> bool:
+    """``np.array_equal`` of two arrays of the same shape (element-wise ``==``)."""
+    return a.shape == b.shape and bool((a == b).all())
 
 
 _EYE3 = np.eye(3)
@@ -458,16 +477,13 @@ class HumanHandles:
         self, segment: str, base_pos: FloatArray, yaw_rad: float
     ) -> tuple[FloatArray, FloatArray]:
         """Rest COM position (world, m) and orientation of a segment for a base pose."""
-        R = rot_z(yaw_rad)
-        return (
-            np.asarray(base_pos) + R @ self.rest_pos_in_base[segment],
-            quat_mul(yaw_quat(yaw_rad), self.rest_quat_in_base[segment]),
-        )
+        frame = _rest_frame(self, yaw_rad)
+        return np.asarray(base_pos) + frame.offset[segment], frame.quat[segment].copy()
 
     def shoulder_for_base(self, side: str, base_pos: FloatArray, yaw_rad: float) -> FloatArray:
         """Where the shoulder is when the trunk stands at rest on this base pose (m)."""
-        torso_pos, torso_quat = self.rest_segment_pose("torso", base_pos, yaw_rad)
-        return torso_pos + mat_from_quat(torso_quat) @ np.array(self.arms[side].shoulder_in_torso_m)
+        frame = _rest_frame(self, yaw_rad)
+        return (np.asarray(base_pos) + frame.offset["torso"]) + frame.shoulder[side]
 
     def posture_hand_pos(
         self, side: str, base_pos: FloatArray, yaw_rad: float, posture: float
@@ -674,6 +690,51 @@ _POLE_UNIT_IN_PERSON = unit(ELBOW_POLE_IN_PERSON)
 
 
 @dataclass(frozen=True)
+class _RestFrame:
+    """A person's rest pose at one heading, computed once (read-only arrays, each built by
+    the operations :meth:`HumanHandles.rest_segment_pose` and
+    :meth:`HumanHandles.shoulder_for_base` used per call, so the same bits).
+
+    Attributes:
+        offset: ``rot_z(yaw) @ rest_pos_in_base[seg]`` by segment.
+        quat: ``yaw_quat(yaw) * rest_quat_in_base[seg]`` by segment.
+        shoulder: the shoulder site from the torso's COM, by side (world axes).
+    """
+
+    offset: dict[str, FloatArray]
+    quat: dict[str, FloatArray]
+    shoulder: dict[str, FloatArray]
+
+
+_rest_frames: dict[tuple, tuple[HumanHandles, _RestFrame]] = {}
+
+
+def _rest_frame(handles: HumanHandles, yaw_rad: float) -> _RestFrame:
+    """The cached :class:`_RestFrame` of ``handles`` at heading ``yaw_rad`` (the cache holds
+    ``handles``, so its id is not reused while cached)."""
+    key = (id(handles), _yaw_key(yaw_rad))
+    entry = _rest_frames.get(key)
+    if entry is not None and entry[0] is handles:
+        return entry[1]
+    R = rot_z(yaw_rad)
+    q = yaw_quat(yaw_rad)
+    offset = {seg: R @ handles.rest_pos_in_base[seg] for seg in SEGMENTS}
+    quat = {seg: quat_mul(q, handles.rest_quat_in_base[seg]) for seg in SEGMENTS}
+    R_torso = mat_from_quat(quat["torso"])
+    shoulder = {
+        side: R_torso @ np.array(handles.arms[side].shoulder_in_torso_m) for side in SIDES
+    }
+    for values in (offset, quat, shoulder):
+        for value in values.values():
+            value.flags.writeable = False
+    frame = _RestFrame(offset, quat, shoulder)
+    if len(_rest_frames) > 256:
+        _rest_frames.clear()
+    _rest_frames[key] = (handles, frame)
+    return frame
+
+
+@dataclass(frozen=True)
 class _ArmFrame:
     """What :func:`arm_pose` needs of one arm at one heading, computed once (read-only
     arrays; each built by the same operations as before, so the same bits)."""
@@ -697,13 +758,13 @@ class _ArmFrame:
     q_hand: FloatArray
 
 
-_arm_frames: dict[tuple[int, str, float], tuple[HumanHandles, _ArmFrame]] = {}
+_arm_frames: dict[tuple, tuple[HumanHandles, _ArmFrame]] = {}
 
 
 def _arm_frame(handles: HumanHandles, side: str, yaw_rad: float) -> _ArmFrame:
     """The cached :class:`_ArmFrame` of ``handles``' arm ``side`` at heading ``yaw_rad``
     (the cache holds ``handles``, so its id is not reused while cached)."""
-    key = (id(handles), side, yaw_rad)
+    key = (id(handles), side, _yaw_key(yaw_rad))
     entry = _arm_frames.get(key)
     if entry is not None and entry[0] is handles:
         return entry[1]
@@ -976,6 +1037,11 @@ class HumanDriver:
             np.array([handles.segment_dof[seg] for seg in SEGMENTS])[:, None] + np.arange(3)
         ).ravel()
         self._seg_row = {seg: i for i, seg in enumerate(SEGMENTS)}
+        self._segment_list = list(SEGMENTS)
+        # Per segment: the side whose hand command may force-control it (None: not a hand).
+        self._hand_side = {
+            seg: (seg.rsplit("_", 1)[-1] if seg.startswith("hand") else None) for seg in SEGMENTS
+        }
         # Each tracker's one-step model, one row per segment: Phi (row-major) and the gain.
         self._phi = np.array([self.trackers[seg].Phi.ravel() for seg in SEGMENTS])
         self._gain = np.array([self.trackers[seg]._gain for seg in SEGMENTS])
@@ -1052,12 +1118,13 @@ class HumanDriver:
             if steady is not None:
                 return steady
         data.mocap_pos[h.base_mocap] = base
-        data.mocap_quat[h.base_mocap] = yaw_quat(base_yaw_rad)
+        data.mocap_quat[h.base_mocap] = _yaw_frame(base_yaw_rad)[1]
         goals: dict[str, SegmentGoal] = {}
-        omega = np.array([0.0, 0.0, yaw_rate_rad_s])
+        rate = float(yaw_rate_rad_s)
+        frame = _rest_frame(h, base_yaw_rad)
         for seg in TRUNK_SEGMENTS:
-            p, q = h.rest_segment_pose(seg, base, base_yaw_rad)
-            goals[seg] = SegmentGoal(p, vel + cross3(omega, p - base), q)
+            p = base + frame.offset[seg]
+            goals[seg] = SegmentGoal(p, vel + _cross_z(rate, p - base), frame.quat[seg].copy())
         hands = dict(hands or {})
         if posture is not None:
             self.posture = min(max(float(posture), 0.0), 1.0)
@@ -1096,35 +1163,41 @@ class HumanDriver:
         out: dict[str, FloatArray] = {}
         dt = self.control_dt_s
         segments = list(goals)
-        rows = [self._seg_row[seg] for seg in segments]
-        x_all = data.qpos[self._seg_pos_index].reshape(-1, 3)[rows]
-        v_all = data.qvel[self._seg_vel_index].reshape(-1, 3)[rows]
+        x_all = data.qpos[self._seg_pos_index].reshape(-1, 3)
+        v_all = data.qvel[self._seg_vel_index].reshape(-1, 3)
+        if segments != self._segment_list:
+            rows = [self._seg_row[seg] for seg in segments]
+            x_all = x_all[rows]
+            v_all = v_all[rows]
         u_all = self._weld_targets(segments, goals, x_all, v_all)
+        last_goal = self._last_goal
+        last_quat = self._last_quat
+        mocap = h.segment_mocap
         for i, (seg, goal) in enumerate(goals.items()):
-            x, v, u = x_all[i], v_all[i], u_all[i]
-            side = seg.rsplit("_", 1)[-1]
-            command = hands.get(side) if seg.startswith("hand") else None
-            if command is not None and command.force_n is not None:
-                u = self._force_target(seg, x, v, u, command, dt)
-            data.mocap_pos[h.segment_mocap[seg]] = u
+            u = u_all[i]
+            side = self._hand_side[seg]
+            if side is not None:
+                command = hands.get(side)
+                if command is not None and command.force_n is not None:
+                    u = self._force_target(seg, x_all[i], v_all[i], u, command, dt)
+            data.mocap_pos[mocap[seg]] = u
             quat = goal.quat
             if goal.hold_orientation:
                 quat = self.trackers[seg].orientation_target(
                     h.segment_quat(data, seg), self._angular_velocity(data, seg), goal.quat
                 )
-            data.mocap_quat[h.segment_mocap[seg]] = quat
+            data.mocap_quat[mocap[seg]] = quat
             new_goal = (np.asarray(goal.pos_m, float), np.asarray(goal.vel_m_s, float))
             if goal.feedback != 0.0 or goal.hold_orientation:
                 key = None
             if key is not None:
-                last_goal = self._last_goal.get(seg)
-                if last_goal is None or not (
-                    np.array_equal(new_goal[0], last_goal[0])
-                    and np.array_equal(new_goal[1], last_goal[1])
+                last = last_goal.get(seg)
+                if last is None or not (
+                    _array_equal3(new_goal[0], last[0]) and _array_equal3(new_goal[1], last[1])
                 ):
                     key = None  # not steady: the next step's targets differ
-            self._last_goal[seg] = new_goal
-            self._last_quat[seg] = np.asarray(goal.quat, dtype=float)
+            last_goal[seg] = new_goal
+            last_quat[seg] = np.asarray(goal.quat, dtype=float)
             out[seg] = u
         if key is not None:
             self._steady_key = key
@@ -1152,24 +1225,33 @@ class HumanDriver:
         whose target the force cap could clip (checked with a margin) goes through the
         tracker itself.
         """
-        rows = [self._seg_row[seg] for seg in segments]
-        pos = np.array([goals[seg].pos_m for seg in segments], dtype=np.float64)
-        vel = np.array([goals[seg].vel_m_s for seg in segments], dtype=np.float64)
-        last_p = np.empty_like(pos)
-        last_v = np.empty_like(vel)
-        for i, seg in enumerate(segments):
-            last = self._last_goal.get(seg)
-            last_p[i], last_v[i] = (x_all[i], v_all[i]) if last is None else last
-        feedback = np.array([[goals[seg].feedback] for seg in segments], dtype=np.float64)
+        goal_list = list(goals.values())
+        pos = np.array([goal.pos_m for goal in goal_list], dtype=np.float64)
+        vel = np.array([goal.vel_m_s for goal in goal_list], dtype=np.float64)
+        lasts = [self._last_goal.get(seg) for seg in segments]
+        if any(last is None for last in lasts):
+            last_p = np.empty_like(pos)
+            last_v = np.empty_like(vel)
+            for i, last in enumerate(lasts):
+                last_p[i], last_v[i] = (x_all[i], v_all[i]) if last is None else last
+        else:
+            last_p = np.array([last[0] for last in lasts], dtype=np.float64)
+            last_v = np.array([last[1] for last in lasts], dtype=np.float64)
+        feedback = np.array([[goal.feedback] for goal in goal_list], dtype=np.float64)
         x0 = feedback * x_all + (1.0 - feedback) * last_p
         v0 = feedback * v_all + (1.0 - feedback) * last_v
-        phi = self._phi[rows]
-        gain = self._gain[rows]
+        if segments == self._segment_list:
+            phi, gain, cap_sq = self._phi, self._gain, self._cap_sq_m2
+        else:
+            rows = [self._seg_row[seg] for seg in segments]
+            phi, gain, cap_sq = self._phi[rows], self._gain[rows], self._cap_sq_m2[rows]
         pred_x = phi[:, 0:1] * x0 + phi[:, 1:2] * v0
         pred_v = phi[:, 2:3] * x0 + phi[:, 3:4] * v0
         u = gain[:, 0:1] * (pos - pred_x) + gain[:, 1:2] * (vel - pred_v)
         offset = u - x_all
-        near_cap = np.einsum("ij,ij->i", offset, offset) >= self._cap_sq_m2[rows]
+        near_cap = np.einsum("ij,ij->i", offset, offset) >= cap_sq
+        if not near_cap.any():
+            return u
         for i in np.flatnonzero(near_cap):
             seg = segments[i]
             u[i] = self.trackers[seg].target(
@@ -1191,7 +1273,7 @@ class HumanDriver:
             return None
         targets, mocap_pos, mocap_quat, base_pos, base_quat = self._steady
         offset = mocap_pos - data.qpos[self._seg_pos_index].reshape(-1, 3)
-        if np.any(np.einsum("ij,ij->i", offset, offset) >= self._cap_sq_m2):
+        if (np.einsum("ij,ij->i", offset, offset) >= self._cap_sq_m2).any():
             return None
         h = self.handles
         self.posture = key[8]
