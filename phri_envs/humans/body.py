@@ -908,6 +908,9 @@ class WeldTracker:
         self._w = np.array([1.0, self.control_dt_s**2])
         self._gain = self._w * Gamma / float(np.dot(self._w * Gamma, Gamma))
         self.max_offset_m = force_cap_n / weld.stiffness_n_per_m
+        # Phi and the gain as Python floats (the same doubles, cheaper to multiply with).
+        self._phi_f = Phi.ravel().tolist()
+        self._gain_f = self._gain.tolist()
 
     def target(
         self,
@@ -930,11 +933,13 @@ class WeldTracker:
         """
         x0 = feedback * pos_m + (1.0 - feedback) * desired_now_pos_m
         v0 = feedback * vel_m_s + (1.0 - feedback) * desired_now_vel_m_s
-        pred_x = self.Phi[0, 0] * x0 + self.Phi[0, 1] * v0
-        pred_v = self.Phi[1, 0] * x0 + self.Phi[1, 1] * v0
-        u = self._gain[0] * (goal_pos_m - pred_x) + self._gain[1] * (goal_vel_m_s - pred_v)
+        phi00, phi01, phi10, phi11 = self._phi_f
+        g0, g1 = self._gain_f
+        pred_x = phi00 * x0 + phi01 * v0
+        pred_v = phi10 * x0 + phi11 * v0
+        u = g0 * (goal_pos_m - pred_x) + g1 * (goal_vel_m_s - pred_v)
         offset = u - pos_m
-        norm = float(np.linalg.norm(offset))
+        norm = norm3(offset) if offset.ndim == 1 else float(np.linalg.norm(offset))
         if norm > self.max_offset_m:
             u = pos_m + offset * (self.max_offset_m / norm)
         return u
@@ -1025,6 +1030,8 @@ class HumanDriver:
         self._last_goal: dict[str, tuple[FloatArray, FloatArray]] = {}
         self._last_quat: dict[str, FloatArray] = {}
         self._rest_cache: dict[tuple, dict[str, tuple[FloatArray, FloatArray]]] = {}
+        # The forearm's turn of a posture, (quaternion, matrix) by (side, heading, angle).
+        self._turn_cache: dict[tuple, tuple[FloatArray, FloatArray]] = {}
         # Steady state (every goal equal to the last one, feedforward only, no hand
         # command): the arguments it holds for, and the mocap poses and targets it gives.
         self._steady_key: tuple | None = None
@@ -1128,12 +1135,17 @@ class HumanDriver:
         hands = dict(hands or {})
         if posture is not None:
             self.posture = min(max(float(posture), 0.0), 1.0)
+        rest_key = None
         for side in SIDES:
             command = hands.get(side)
             if command is None:
+                if rest_key is None:
+                    rest_key = (*np.round(base, 12).tolist(), round(base_yaw_rad, 12),
+                                round(self.posture, 12))
                 goals.update(
                     self._rest_arm_goals(
-                        side, base, base_yaw_rad, vel, yaw_rate_rad_s, posture_rate_1_s
+                        side, base, base_yaw_rad, vel, yaw_rate_rad_s, posture_rate_1_s,
+                        rest_key,
                     )
                 )
                 continue
@@ -1297,9 +1309,15 @@ class HumanDriver:
         base_vel: FloatArray,
         yaw_rate: float,
         posture_rate: float,
+        rest_key: tuple | None = None,
     ) -> dict[str, SegmentGoal]:
-        """Goals of an arm at rest in the current posture (closed form, no IK)."""
-        key = (side, *np.round(base, 12).tolist(), round(yaw, 12), round(self.posture, 12))
+        """Goals of an arm at rest in the current posture (closed form, no IK).
+
+        ``rest_key``: ``(*np.round(base, 12), round(yaw, 12), round(self.posture, 12))``
+        if the caller has it (the key of the pose cache, without the side)."""
+        if rest_key is None:
+            rest_key = (*np.round(base, 12).tolist(), round(yaw, 12), round(self.posture, 12))
+        key = (side, *rest_key)
         poses = self._rest_cache.get(key)
         if poses is None:
             poses = self._posture_pose(side, base, yaw, self.posture)
@@ -1307,12 +1325,12 @@ class HumanDriver:
                 self._rest_cache.clear()
             self._rest_cache[key] = poses
         goals: dict[str, SegmentGoal] = {}
-        omega = np.array([0.0, 0.0, yaw_rate])
+        rate = float(yaw_rate)
         later = None
         if posture_rate != 0.0:
             later = self._posture_pose(side, base, yaw, self.posture + 1e-4)
         for seg, (p, q) in poses.items():
-            v = base_vel + cross3(omega, p - base) if yaw_rate != 0.0 else base_vel.copy()
+            v = base_vel + _cross_z(rate, p - base) if yaw_rate != 0.0 else base_vel.copy()
             if later is not None:
                 v = v + (later[seg][0] - p) / 1e-4 * posture_rate
             goals[seg] = SegmentGoal(p, v, q)
@@ -1325,21 +1343,30 @@ class HumanDriver:
         the elbow by ``posture * 90 deg`` (:meth:`HumanHandles.posture_hand_pos`)."""
         h = self.handles
         arm = h.arms[side]
-        R = rot_z(yaw)
         theta = 0.5 * math.pi * min(max(posture, 0.0), 1.0)
-        shoulder = h.shoulder_for_base(side, base, yaw)
-        elbow = shoulder + arm.upper_arm_m * (R @ np.array(arm.upper_arm_axis_rest))
-        forward = R @ np.array(arm.forearm_axis_rest)
-        lateral = unit(cross3(forward, [0.0, 0.0, -1.0]))
-        q_turn = rotvec_to_quat(theta * lateral)
-        R_turn = mat_from_quat(q_turn)
+        c = _arm_frame(h, side, yaw)
+        frame = _rest_frame(h, yaw)
+        turn_key = (side, _yaw_key(yaw), _yaw_key(theta))
+        turn = self._turn_cache.get(turn_key)
+        if turn is None:
+            lateral = unit(cross3(c.rest_fore, [0.0, 0.0, -1.0]))
+            q_turn = rotvec_to_quat(theta * lateral)
+            turn = (q_turn, mat_from_quat(q_turn))
+            if len(self._turn_cache) > 64:
+                self._turn_cache.clear()
+            self._turn_cache[turn_key] = turn
+        q_turn, R_turn = turn
+        base = np.asarray(base)
+        shoulder = (base + frame.offset["torso"]) + frame.shoulder[side]
+        elbow = shoulder + arm.upper_arm_m * c.rest_upper
         out: dict[str, tuple[FloatArray, FloatArray]] = {}
-        for segment in ARM_SEGMENTS:
-            seg = f"{segment}_{side}"
-            p, q = h.rest_segment_pose(seg, base, yaw)
+        for segment, seg in zip(ARM_SEGMENTS, c.names, strict=True):
+            p = base + frame.offset[seg]
             if segment != "upper_arm":
                 p = elbow + R_turn @ (p - elbow)
-                q = quat_mul(q_turn, q)
+                q = quat_mul(q_turn, frame.quat[seg])
+            else:
+                q = frame.quat[seg].copy()
             out[seg] = (p, q)
         return out
 
