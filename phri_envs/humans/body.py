@@ -91,7 +91,9 @@ def yaw_quat(yaw_rad: float) -> FloatArray:
 
 def yaw_of_quat(quat: FloatArray) -> float:
     """Heading (rad) of the x axis of the frame ``quat``, projected on the floor."""
-    w, x, y, z = quat
+    # Python floats are the same doubles as float64 elements (other dtypes unpacked as is).
+    exact = isinstance(quat, np.ndarray) and quat.dtype == np.float64
+    w, x, y, z = quat.tolist() if exact else quat
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
@@ -102,7 +104,7 @@ def rot_z(yaw_rad: float) -> FloatArray:
 
 
 def norm3(vector: FloatArray) -> float:
-    """Euclidean norm of a float64 vector: ``np.linalg.norm``'s result, bit for bit (it is
+    """Euclidean norm of a 1-D float64 array: ``np.linalg.norm``'s result, bit for bit (it is
     ``sqrt(x.dot(x))`` there too), without its microseconds of argument handling."""
     return math.sqrt(vector.dot(vector))
 
@@ -191,8 +193,11 @@ def slerp(q0: FloatArray, q1: FloatArray, s: float) -> FloatArray:
 
 def unit(vector: FloatArray) -> FloatArray:
     """``vector`` scaled to unit length (ValueError for a zero vector)."""
+    if isinstance(vector, np.ndarray) and vector.dtype == np.float64 and vector.ndim == 1:
+        norm = norm3(vector)
+    else:  # other types: the norm as np.linalg.norm takes it, in their own precision
+        norm = float(np.linalg.norm(vector))
     vector = np.asarray(vector, dtype=np.float64)
-    norm = norm3(vector.ravel()) if vector.ndim != 1 else norm3(vector)
     if norm < 1e-12:
         raise ValueError("cannot normalise a zero vector")
     return vector / norm
@@ -908,9 +913,10 @@ class WeldTracker:
         self._w = np.array([1.0, self.control_dt_s**2])
         self._gain = self._w * Gamma / float(np.dot(self._w * Gamma, Gamma))
         self.max_offset_m = force_cap_n / weld.stiffness_n_per_m
-        # Phi and the gain as Python floats (the same doubles, cheaper to multiply with).
-        self._phi_f = Phi.ravel().tolist()
-        self._gain_f = self._gain.tolist()
+        # Phi's and the gain's elements as numpy scalars, unpacked once (what indexing
+        # gives per call: the same values and the same type promotion).
+        self._phi_f = tuple(Phi.ravel())
+        self._gain_f = tuple(self._gain)
 
     def target(
         self,
@@ -939,7 +945,8 @@ class WeldTracker:
         pred_v = phi10 * x0 + phi11 * v0
         u = g0 * (goal_pos_m - pred_x) + g1 * (goal_vel_m_s - pred_v)
         offset = u - pos_m
-        norm = norm3(offset) if offset.ndim == 1 else float(np.linalg.norm(offset))
+        exact = offset.ndim == 1 and offset.dtype == np.float64
+        norm = norm3(offset) if exact else float(np.linalg.norm(offset))
         if norm > self.max_offset_m:
             u = pos_m + offset * (self.max_offset_m / norm)
         return u
@@ -1293,7 +1300,7 @@ class HumanDriver:
         data.mocap_quat[h.base_mocap] = base_quat
         data.mocap_pos[self._seg_mocap] = mocap_pos
         data.mocap_quat[self._seg_mocap] = mocap_quat
-        return {seg: u.copy() for seg, u in targets.items()}
+        return dict(zip(targets, np.array(list(targets.values())), strict=True))
 
     def _angular_velocity(self, data: mujoco.MjData, segment: str) -> FloatArray:
         """A segment's angular velocity in world axes (free joints store it in body axes)."""
