@@ -38,7 +38,9 @@ its speed relative to the tool, at the start of that control step, is below
 speed, ``humans.behaviours.CLOSE_SPEED_RANGE_M_S``). Every other contact (a link, or the
 tool reached faster) is **accidental**. The intent is latched for the interaction and
 released once the hand has been out of contact for the contact monitor's debounce
-(50 ms). The rule is fed to the metrics (``SafetyMetrics.intent_of``), so ``contact_intent``,
+(50 ms). Only the hand's own contacts with the tool can be intentional: another segment
+(an elbow on link 4) or another robot body touched while the hand rests on the tool is
+accidental. The rule is fed to the metrics (``SafetyMetrics.intent_of``), so ``contact_intent``,
 ``contact_events_started`` and the scores all use it.
 
 ## Rewards
@@ -80,7 +82,6 @@ Every key of the robot env and its shield (DESIGN.md's safety keys, ``detection`
 - ``hand_command_clipped`` (bool): the action's hand (or walking) velocity exceeded its
   norm bound and was scaled down to it (the robot env's ``command_clipped`` stays the
   robot's).
-- ``hand_command_clipped`` (bool): the action was norm-bounded before it was applied.
 - ``robot_reward_tracking``: the robot env's own reward (its ``reward_tracking``, renamed:
   it is not a term of this reward).
 - LWR4 with ``"energy_qp"``: the shield's ``kinetic_energy_limit_j`` and
@@ -458,8 +459,13 @@ class SoftContactIntent:
 
     def __call__(self, human: int, t_s: float, segment: str | None = None,
                  robot_body: str | None = None) -> str:
-        del t_s, segment, robot_body
+        del t_s
         if human != _AGENT:
+            return "accidental"
+        hand_segment = self.model.body(int(self.model.geom_bodyid[self.hand_geom])).name
+        if segment is not None and segment != hand_segment:
+            return "accidental"
+        if robot_body is not None and robot_body != "tool":
             return "accidental"
         if self.latched is None:
             on_tool = self.data is not None and self.hand_at_tool(self.data)
@@ -604,7 +610,6 @@ class HumanAdversaryEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         info.update({f"reward_{k}": float(v) for k, v in terms.items()})
         info.update({f"score_{k}": float(v) for k, v in scores.items()})
         info["hand_speed_m_s"] = float(np.linalg.norm(applied[:3]))
-        info["hand_command_clipped"] = bool(np.linalg.norm(a - applied) > 1e-9)
         info["hand_command_clipped"] = bool(np.any(np.abs(applied - a) > 1e-12))
         if truncated:
             summary = dict(info.get("episode_metrics") or self.robot.env.metrics.episode_metrics())
