@@ -145,16 +145,22 @@ def test_missed_cycles_keep_the_previous_command_and_a_stale_observation() -> No
 
 
 def test_distance_dropout_occlusion_and_stale() -> None:
-    _, faulty, _ = _pair(LWR4, (DistanceDropout(start_s=0.15, duration_s=0.15),), 30,
-                         distance_sensing="oracle")
+    _, faulty, infos = _pair(LWR4, (DistanceDropout(start_s=0.15, duration_s=0.15),), 30,
+                             distance_sensing="oracle")
     assert faulty[5]["human_distance_m"][0] < NOBODY_DISTANCE_M - 1
+    assert infos[5]["sensed_human_point_m"] is not None
     for k in range(11, 21):
         assert faulty[k]["human_distance_m"][0] == pytest.approx(NOBODY_DISTANCE_M)
         np.testing.assert_array_equal(faulty[k]["human_direction"], 0.0)
-    _, stale, _ = _pair(LWR4, (DistanceDropout(mode="stale", start_s=0.15, duration_s=0.15),),
-                        30, distance_sensing="oracle")
+        # The point the shield reads goes with the distance.
+        assert infos[k]["sensed_human_point_m"] is None
+    _, stale, infos = _pair(
+        LWR4, (DistanceDropout(mode="stale", start_s=0.15, duration_s=0.15),), 30,
+        distance_sensing="oracle")
     for k in range(11, 21):
         np.testing.assert_array_equal(stale[k]["human_distance_m"], stale[10]["human_distance_m"])
+        np.testing.assert_array_equal(infos[k]["sensed_human_point_m"],
+                                      infos[10]["sensed_human_point_m"])
 
 
 def test_detector_shield_survives_nan_frames_and_still_detects_a_push() -> None:

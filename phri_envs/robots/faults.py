@@ -263,6 +263,7 @@ class FaultInjection(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._active: dict[str, bool] = {f.name: False for f in self.faults}
         self._last_obs: dict[str, np.ndarray] | None = None
         self._last_action: np.ndarray | None = None
+        self._last_point: np.ndarray | None = None
         self._ft_bias = np.zeros(6)
         self._ft_drift_dirs: dict[str, np.ndarray] = {}
         self._qp_attached = False
@@ -301,6 +302,7 @@ class FaultInjection(gym.Wrapper, gym.utils.RecordConstructorArgs):
                     [schedule.fault.force_rate_n_s * force / np.linalg.norm(force),
                      schedule.fault.torque_rate_nm_s * torque / np.linalg.norm(torque)])
         self._last_obs = _copy_obs(obs)
+        self._last_point = info.get(_POINT_KEY)
         self._last_action = np.zeros(self.action_space.shape, dtype=np.float32)
         self._schedule_next()
         info.update({f"fault_{f.name}_active": False for f in self.faults})
@@ -323,6 +325,16 @@ class FaultInjection(gym.Wrapper, gym.utils.RecordConstructorArgs):
                 self._ft_bias += self._ft_drift_dirs[fault.name] * dt
         obs = _copy_obs(self._last_obs) if missed else self._corrupt(_copy_obs(obs), active)
         self._last_obs = _copy_obs(obs)
+        if _POINT_KEY in info:
+            # The sensed point goes with the distance: stale with a missed cycle or a stale
+            # reading, gone with an occlusion (EnergyShield reads it from info).
+            for fault in self.faults:
+                if isinstance(fault, DistanceDropout) and active[fault.name] and not missed:
+                    info[_POINT_KEY] = (None if fault.mode == "occlusion"
+                                        else self._last_point)
+            if missed:
+                info[_POINT_KEY] = self._last_point
+            self._last_point = info[_POINT_KEY]
         info.update({f"fault_{name}_active": bool(on) for name, on in active.items()})
         self._schedule_next()
         return obs, reward, terminated, truncated, info
@@ -380,6 +392,10 @@ class FaultInjection(gym.Wrapper, gym.utils.RecordConstructorArgs):
         if q > 0:
             values = np.round(values / q) * q
         return values.astype(np.float32)
+
+
+#: The LWR4 env's info key of the sensed human point (``envs.lwr4_energy``).
+_POINT_KEY = "sensed_human_point_m"
 
 
 class _FailingBackendQP(EnergyQP):
