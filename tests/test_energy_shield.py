@@ -78,3 +78,32 @@ def test_bad_arguments() -> None:
     env.reset(seed=0)
     with pytest.raises(ValueError, match="action"):
         env.step(np.full(7, np.nan))
+
+
+def test_non_finite_distance_frames_hold_the_last_reading() -> None:
+    """A dropped distance frame (NaN) neither raises nor reads as "nobody sensed": the
+    shield holds the last finite reading and says so."""
+
+    class DropDistance(gym.ObservationWrapper):
+        def __init__(self, env: gym.Env) -> None:
+            super().__init__(env)
+            self.k = 0
+
+        def observation(self, obs):  # type: ignore[no-untyped-def]
+            self.k += 1
+            if 20 <= self.k < 30:
+                obs = dict(obs)
+                obs["human_distance_m"] = np.array([np.nan], dtype=np.float32)
+                obs["human_direction"] = np.full(3, np.nan, dtype=np.float32)
+            return obs
+
+    inner = gym.make("phri_envs/LWR4Energy-v0", scenario="paper", distance_sensing="oracle")
+    env = EnergyShield(DropDistance(inner))
+    policy = paper_policy(env)
+    obs, _ = env.reset(seed=0)
+    held = []
+    for _ in range(40):
+        obs, _, _, _, info = env.step(policy(obs))
+        held.append(info["sensing_held"])
+        assert np.isfinite(info["kinetic_energy_limit_j"])  # a human is still sensed
+    assert held[19:29] == [True] * 10 and not any(held[:19]) and not any(held[29:])

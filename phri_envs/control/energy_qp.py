@@ -545,11 +545,18 @@ def sensed_human(
     Returns:
         (None, None) when nobody is sensed; else the :class:`HumanSensing` and, below
         ``contact_distance_m``, a :class:`ContactState` (else None).
+
+    Raises:
+        ValueError: a non-finite distance or direction (a caller holds its last finite
+            reading instead: ``EnergyShield``).
     """
     n = np.asarray(direction, dtype=float)
+    d = float(distance_m)
+    if not (math.isfinite(d) and np.all(np.isfinite(n))):
+        # Fail loudly, never open: a NaN direction must not read as "nobody sensed".
+        raise ValueError(f"distance_m, direction: must be finite, got {distance_m!r}, {n!r}")
     if not np.linalg.norm(n) > 0.5:
         return None, None
-    d = float(distance_m)
     human = HumanSensing(max(d, 0.0), n, None if point_m is None else np.asarray(point_m))
     return human, (ContactState() if d < contact_distance_m else None)
 

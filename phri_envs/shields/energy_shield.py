@@ -20,8 +20,10 @@ Info keys added every step: ``shield_active`` (the torque was changed by more th
 ``active_tolerance_nm``), ``shield_correction_nm`` (||tau - tau_policy||),
 ``shield_qp_status`` ("optimal", "infeasible_braking", "solver_error_braking"),
 ``shield_active_constraints`` (names), ``kinetic_energy_limit_j`` (eqs. 9-10 at the sensed
-distance, nan with nobody sensed) and ``shield_kinetic_energy_j`` (eq. 7 as the
-controller computes it from its model and the sensed direction).
+distance, nan with nobody sensed), ``shield_kinetic_energy_j`` (eq. 7 as the
+controller computes it from its model and the sensed direction) and ``sensing_held`` (the
+distance reading was not finite, a dropped frame, and the last finite one was used: a NaN
+must not read as "nobody sensed").
 """
 
 from __future__ import annotations
@@ -72,13 +74,26 @@ class EnergyShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.active_tolerance_nm = active_tolerance_nm
         self._obs: dict[str, np.ndarray] | None = None
         self._sensed_point: np.ndarray | None = None
+        self._last_sensing: tuple[float, np.ndarray] = (0.0, np.zeros(3))
 
     def reset(self, **kwargs: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)
         self._obs = obs
         self._sensed_point = _sensed_point(info)
-        info.update(shield_active=False, shield_correction_nm=0.0)
+        self._last_sensing = (0.0, np.zeros(3))
+        self._sensing(obs)
+        info.update(shield_active=False, shield_correction_nm=0.0, sensing_held=False)
         return obs, info
+
+    def _sensing(self, obs: dict[str, np.ndarray]) -> tuple[float, np.ndarray, bool]:
+        """The distance reading, or the last finite one when this one is not finite (a
+        dropped frame): (distance, direction, held)."""
+        distance = float(obs["human_distance_m"][0])
+        direction = np.asarray(obs["human_direction"], dtype=float)
+        if math.isfinite(distance) and np.all(np.isfinite(direction)):
+            self._last_sensing = (distance, direction.copy())
+            return distance, direction, False
+        return self._last_sensing[0], self._last_sensing[1], True
 
     def step(self, action: np.ndarray) -> tuple[dict[str, np.ndarray], float, bool, bool,
                                                  dict[str, Any]]:
@@ -89,8 +104,8 @@ class EnergyShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
         if tau_policy.shape != self.action_space.shape or not np.all(np.isfinite(tau_policy)):
             raise ValueError(f"EnergyShield action: expected {self.action_space.shape} finite "
                              f"values, got {action!r}")
-        human, contact = sensed_human(float(obs["human_distance_m"][0]),
-                                      obs["human_direction"], self.contact_distance_m,
+        distance, direction, held = self._sensing(obs)
+        human, contact = sensed_human(distance, direction, self.contact_distance_m,
                                       point_m=self._sensed_point)
         result = self.qp.solve(
             np.asarray(obs["q_rad"], dtype=float), np.asarray(obs["q_dot_rad_s"], dtype=float),
@@ -112,6 +127,7 @@ class EnergyShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
             shield_active_constraints=tuple(result.active_constraints),
             kinetic_energy_limit_j=float(limit) if limit is not None else math.nan,
             shield_kinetic_energy_j=float(result.kinetic_energy_j),
+            sensing_held=held,
         )
         return obs, reward, terminated, truncated, info
 
