@@ -9,7 +9,9 @@
   (``phri_envs.control.energy_qp``), tracking the env's A-B target.
 
 The full systems of the papers are these driven through ``DetectorShield`` and
-``EnergyShield``.
+``EnergyShield`` (with their documented extensions on by default: the supervisor's
+collision localisation and current high-pass during collaboration,
+``SupervisorParams.collaboration_current_hpf``; the shield's Gauss metric).
 """
 
 from __future__ import annotations
