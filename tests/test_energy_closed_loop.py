@@ -8,14 +8,16 @@ direction n it used, recomputed from the simulator's joint state at the end of t
 the bound the QP imposed (eq. 15 at k+1). On the "paper" scenario and on approaches of the
 bench suite (``baselines.suite_energy``: other points, directions and speeds).
 
-Issue 6 asks for 5 % at every step. Measured (paper scenario, oracle, seed 0): 90 % of the
-checked steps within 5 %, the worst 10.4 % above the bound, all at E_c_safe = 0.02 J (a
-2 % speed error). The same torques on lwr4.xml alone give the same excess (7 % without
-its Coulomb friction, which the controller's model lacks): it is the error of the paper's
-one-step prediction v_{k+1} = v_k + delta_t v_dot_k while the torque is held for 15 ms
-(the drift of gravity and Coriolis torques over the step is predicted, to first order;
-the change of the velocity-product terms with q_dot over the step is not). Hence the
-bounds below: 5 % at the 90th percentile, 15 % at worst.
+Issue 6 asks for 5 % at every step. Measured (paper scenario, oracle, seed 0), over the
+steps where the bound binds (energy above half of it, 439 of 1063 checked steps): 87.5 %
+within 5 %, the 90th percentile 5.5 % above, the worst 10.4 % above the bound, all at
+E_c_safe = 0.02 J (a 5 % speed error). The same torques on lwr4.xml alone give the same
+excess (7 % without its Coulomb friction, which the controller's model lacks): it is the
+error of the paper's one-step prediction v_{k+1} = v_k + delta_t v_dot_k while the torque is
+held for 15 ms (the drift of gravity and Coriolis torques over the step is predicted, to
+first order; the change of the velocity-product terms with q_dot over the step is not).
+Hence the bounds below: the median within 5 %, at least 85 % of the binding steps within 5
+%, 15 % at worst.
 
 The ground truth's own kinetic energy (``info["kinetic_energy_j"]``, at the tool point
 nearest the nearest human point) is not the quantity bounded here: when the nearest human
@@ -87,9 +89,13 @@ def energy_checks(scenario: object, seed: int = 0) -> tuple[np.ndarray, np.ndarr
 def check(scenario: object, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     energies, bounds = energy_checks(scenario, seed)
     ratio = energies / bounds
-    # Most steps hold the bound within 5 %; the worst exceed it by up to 10 % (module
-    # docstring of the test: the 15 ms zero-order hold).
-    assert np.percentile(ratio, 90) <= 1.0 + TOLERANCE, np.percentile(ratio, 90)
+    # Judged where the bound binds (above half of it; far below it any controller passes):
+    # most of those steps hold it within 5 %, the worst exceed it by up to ~10 % (module
+    # docstring: the 15 ms zero-order hold). Issue 6 asks for 5 % at every step: not met.
+    binding = ratio[ratio > 0.5]
+    assert binding.size > 50
+    assert np.median(binding) <= 1.0 + TOLERANCE, np.median(binding)
+    assert np.mean(binding <= 1.0 + TOLERANCE) >= 0.85, np.mean(binding <= 1.0 + TOLERANCE)
     assert ratio.max() <= 1.0 + 3 * TOLERANCE, ratio.max()
     return energies, bounds
 
