@@ -31,14 +31,12 @@ with oracle and depth sensing. Episodes run in ``options.workers`` processes.
 from __future__ import annotations
 
 import math
-import multiprocessing
-import os
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from phri_envs.bench.parallel import parallel_map
 from phri_envs.bench.suite import SuiteOptions, SuiteResult
 
 #: Seeds of the quick run.
@@ -134,25 +132,6 @@ def run_episode(job: tuple[int, str, str]) -> dict[str, Any]:
            "braking_steps": braking, "steps": steps,
            "sim_unstable": bool(info.get("sim_unstable", False))}
     return {"row": row, "events": events}
-
-
-def _map(jobs: list[tuple[int, str, str]], workers: int) -> list[dict[str, Any]]:
-    """``run_episode`` over the jobs, in ``workers`` single-threaded spawned processes."""
-    if workers <= 1 or len(jobs) <= 1:
-        return [run_episode(job) for job in jobs]
-    threads = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-    saved = {name: os.environ.get(name) for name in threads}
-    os.environ.update({name: "1" for name in threads})
-    try:
-        context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(min(workers, len(jobs)), mp_context=context) as pool:
-            return list(pool.map(run_episode, jobs))
-    finally:
-        for name, value in saved.items():
-            if value is None:
-                os.environ.pop(name, None)
-            else:
-                os.environ[name] = value
 
 
 def _stats(values: list[float]) -> tuple[float, float, float]:
@@ -311,7 +290,7 @@ def run(options: SuiteOptions) -> SuiteResult:
     sensings = ("oracle",) if options.quick else ("oracle", "depth")
     jobs = [(seed, variant, sensing) for sensing in sensings for seed in seeds
             for variant in VARIANTS]
-    results = _map(jobs, options.workers)
+    results = parallel_map(run_episode, jobs, max(1, options.workers), desc="energy")
     rows = [r["row"] for r in results]
     events = [e for r in results for e in r["events"]]
     summary_md, aggregate = summarise(rows, events)
