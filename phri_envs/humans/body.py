@@ -112,7 +112,8 @@ def norm3(vector: FloatArray) -> float:
 def _yaw_key(yaw_rad: float) -> float | tuple[str, float]:
     """Cache key of a heading: the float itself, except that -0.0 and 0.0 (equal, with
     different bits in their rotations) get keys of their own."""
-    return yaw_rad if yaw_rad != 0.0 else ("zero", math.copysign(1.0, yaw_rad))
+    yaw = float(yaw_rad)  # hashable for any real scalar (a 0-d array too)
+    return yaw if yaw != 0.0 else ("zero", math.copysign(1.0, yaw))
 
 
 _rot_cache: dict[float | tuple[str, float], tuple[FloatArray, FloatArray]] = {}
