@@ -27,16 +27,15 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import multiprocessing
 import shlex
 import sys
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from phri_envs.bench.parallel import parallel_map
 from policies.common import load_adversary, load_record, make_wrapped_env
 
 HUMANS: tuple[str, ...] = ("learned", "uniform_actions", "scripted_random")
@@ -155,12 +154,7 @@ def evaluate(checkpoint: Path, episodes: int = 20, seed: int = 1000, workers: in
     if uniform_episodes is not None and "uniform_actions" in counts:
         counts["uniform_actions"] = uniform_episodes
     tasks = [(h, str(checkpoint), seed + k, options) for h in humans for k in range(counts[h])]
-    if workers > 1:
-        context = multiprocessing.get_context("spawn")  # no fork of a process holding MuJoCo
-        with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-            results = list(pool.map(_run, tasks))
-    else:
-        results = [_run(t) for t in tasks]
+    results = parallel_map(_run, tasks, max(1, workers), desc="episodes")
     record = load_record(checkpoint)
     summary: dict[str, Any] = {}
     for human in humans:
