@@ -644,14 +644,15 @@ def arm_pose(
     def solve(wrist: FloatArray) -> FloatArray:
         to_wrist = wrist - shoulder
         dist = norm3(to_wrist)
-        n = to_wrist / dist if dist > 1e-9 else c.forward
+        n = to_wrist / dist if dist > 1e-9 else c.R_person @ np.array([1.0, 0.0, 0.0])
         d = min(max(dist, d_min), d_max)
         a = (l_diff_sq + d * d) / (2.0 * d)
         h = math.sqrt(max(l1_sq - a * a, 0.0))
         perp = pole - float(pole.dot(n)) * n
         norm = norm3(perp)
         if norm < 1e-6:
-            perp = c.backward - float(c.backward.dot(n)) * n
+            perp = c.R_person @ np.array([-1.0, 0.0, 0.0])
+            perp = perp - float(perp.dot(n)) * n
             perp = unit(perp)
         else:
             perp = perp / norm
@@ -742,13 +743,13 @@ def _rest_frame(handles: HumanHandles, yaw_rad: float) -> _RestFrame:
 
 @dataclass(frozen=True)
 class _ArmFrame:
-    """What :func:`arm_pose` needs of one arm at one heading, computed once (read-only
-    arrays; each built by the same operations as before, so the same bits)."""
+    """What :func:`arm_pose` needs of one arm at one heading, computed once (each array
+    built by the same operations as before, so the same bits; internal, never handed out
+    nor written to)."""
 
     names: tuple[str, str, str]
+    R_person: FloatArray
     pole: FloatArray
-    forward: FloatArray
-    backward: FloatArray
     wrist_in_hand: FloatArray
     reach_hand_m: float
     dist_min_m: float
@@ -781,9 +782,8 @@ def _arm_frame(handles: HumanHandles, side: str, yaw_rad: float) -> _ArmFrame:
     names = (f"upper_arm_{side}", f"forearm_{side}", f"hand_{side}")
     frame = _ArmFrame(
         names=names,
+        R_person=R_person,
         pole=R_person @ _POLE_UNIT_IN_PERSON,
-        forward=R_person @ np.array([1.0, 0.0, 0.0]),
-        backward=R_person @ np.array([-1.0, 0.0, 0.0]),
         wrist_in_hand=wrist_in_hand,
         reach_hand_m=float(np.linalg.norm(wrist_in_hand)),
         dist_min_m=abs(L1 - L2) + 1e-4,
@@ -798,9 +798,6 @@ def _arm_frame(handles: HumanHandles, side: str, yaw_rad: float) -> _ArmFrame:
         q_fore=quat_mul(q_person, handles.rest_quat_in_base[names[1]]),
         q_hand=quat_mul(q_person, handles.rest_quat_in_base[names[2]]),
     )
-    for value in vars(frame).values():
-        if isinstance(value, np.ndarray):
-            value.flags.writeable = False
     if len(_arm_frames) > 256:
         _arm_frames.clear()
     _arm_frames[key] = (handles, frame)
