@@ -178,8 +178,9 @@ class RobotView:
         """
         body = self._target_body(target)
         mujoco.mj_objectVelocity(self.model, data, mujoco.mjtObj.mjOBJ_BODY, body, self._vel6, 0)
-        omega, v_origin = self._vel6[:3], self._vel6[3:]
-        return v_origin + cross3(omega, np.asarray(point) - data.xpos[body])
+        # mj_objectVelocity gives a body's velocity at its centre of mass (xipos).
+        omega, v_com = self._vel6[:3], self._vel6[3:]
+        return v_com + cross3(omega, np.asarray(point) - data.xipos[body])
 
     def gap_m(self, data: mujoco.MjData, geom: int, target: str, distmax_m: float = 1.0) -> float:
         """Smallest distance from one geom (a hand) to a target's geoms (m, < 0 penetrating)."""
