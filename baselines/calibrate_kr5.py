@@ -155,7 +155,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description="Calibrate the KR5 current thresholds.")
     parser.add_argument("--seconds", type=float, default=60.0, help="per nominal run")
     parser.add_argument("--seeds", type=int, default=3, help="runs of the paper task")
-    parser.add_argument("--random-fraction", type=float, default=0.3,
+    parser.add_argument("--random-fraction", type=float, default=0.15,
                         help="speed fraction of the random joint moves")
     args = parser.parse_args(argv)
     env = gym.make("phri_envs/KR5Collab-v0", scenario=None)
