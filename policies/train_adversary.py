@@ -4,13 +4,22 @@ Usage (from the repository root)::
 
     python -m policies.train_adversary --arm kr5 --objective missed_detection --algo ppo \
         --steps 200000 --seed 0 --out policies/checkpoints/kr5_missed_detection/model.zip \
-        [--robot paper_supervisor] [--n-envs 2] [--tensorboard runs/] [--move-base]
+        [--robot paper_supervisor] [--n-envs 2] [--tensorboard runs/] [--move-base] \
+        [--approach-shaping 1.0] [--gamma 0.995]
 
 The envs run in a ``SubprocVecEnv`` over the available cores (``--n-envs``, default the
 cores this process may use; ``--vec dummy`` steps them in this process instead, which wins
 when other work keeps the cores busy: the workers of a ``SubprocVecEnv`` step in
 lockstep), wrapped as ``policies.common.make_wrapped_env`` (flattened observation, action
 rescaled to [-1, 1]). A progress bar shows the steps (tqdm/rich).
+
+The env is trained with its potential-based ``approach`` shaping term (``--approach-shaping``,
+beta in 1/m; the env's ``approach_shaping_per_m``): without it the objectives' rewards are
+sparse (a contact event with the moving robot, settled 0.5 s after it), and the first
+recipe (beta 0, 57k-73k steps) learned to keep the hand away. The shaping sums to at most
+beta x 1 m per episode and is never part of a score (the env's docstring, Rewards).
+The discount is 0.995 by default (a horizon of about 200 steps, 2.4-3 s): a contact's
+reward comes at least 0.5 s after the approach that earned it.
 The checkpoint gets a ``.json`` sidecar with the env's id and arguments, the command, the
 steps, the wall and CPU time and the throughput (env steps per wall-clock second, all
 workers together).
@@ -50,6 +59,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         help="PPO rollout length per env")
     parser.add_argument("--episode-duration-s", type=float, default=10.0)
     parser.add_argument("--move-base", action="store_true")
+    parser.add_argument("--approach-shaping", type=float, default=1.0,
+                        help="beta of the env's approach shaping term (1/m; 0: none)")
+    parser.add_argument("--gamma", type=float, default=0.995, help="discount factor")
     parser.add_argument("--tensorboard", type=Path, default=None, help="TensorBoard log dir")
     parser.add_argument("--out", type=Path, required=True, help="checkpoint path (.zip)")
     parser.add_argument("--no-progress", action="store_true")
@@ -59,6 +71,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     args = parser.parse_args(argv)
     if args.steps <= 0 or args.n_envs <= 0 or args.n_steps <= 1 or args.log_every <= 0:
         parser.error("--steps, --n-envs and --log-every must be positive, --n-steps > 1")
+    if not 0.0 < args.gamma <= 1.0:
+        parser.error(f"--gamma must be in (0, 1], got {args.gamma}")
+    if not 0.0 <= args.approach_shaping <= 10.0:
+        parser.error(f"--approach-shaping must be in [0, 10] (1/m), got {args.approach_shaping}")
     if args.tensorboard is not None and importlib.util.find_spec("tensorboard") is None:
         parser.error("--tensorboard needs the tensorboard package (pip install tensorboard)")
     return args
@@ -71,12 +87,15 @@ def env_kwargs_of(args: argparse.Namespace) -> dict[str, Any]:
         "episode_duration_s": args.episode_duration_s,
         "move_base": bool(args.move_base),
     }
+    if args.approach_shaping > 0.0:
+        kwargs["approach_shaping_per_m"] = float(args.approach_shaping)
     if args.robot is not None:
         kwargs["robot"] = args.robot
     return kwargs
 
 
-def make_model(algo: str, env: Any, seed: int, n_steps: int, tensorboard: Path | None) -> Any:
+def make_model(algo: str, env: Any, seed: int, n_steps: int, tensorboard: Path | None,
+               gamma: float = 0.995) -> Any:
     """PPO or SAC with small MLPs (checkpoints of a few hundred kB).
 
     Exploration is state-dependent (gSDE, noise resampled every 8 steps for PPO): white
@@ -88,14 +107,14 @@ def make_model(algo: str, env: Any, seed: int, n_steps: int, tensorboard: Path |
     log = str(tensorboard) if tensorboard is not None else None
     if algo == "ppo":
         return PPO(
-            "MlpPolicy", env, n_steps=n_steps, batch_size=256, n_epochs=10, gamma=0.99,
+            "MlpPolicy", env, n_steps=n_steps, batch_size=256, n_epochs=10, gamma=gamma,
             gae_lambda=0.95, learning_rate=3e-4, ent_coef=0.0, use_sde=True, sde_sample_freq=8,
             policy_kwargs={"net_arch": [64, 64]}, seed=seed, tensorboard_log=log,
             device="cpu", verbose=0,
         )
     return SAC(
         "MlpPolicy", env, learning_rate=3e-4, buffer_size=200_000, batch_size=256,
-        learning_starts=2_000, train_freq=8, gradient_steps=2, gamma=0.99, use_sde=True,
+        learning_starts=2_000, train_freq=8, gradient_steps=2, gamma=gamma, use_sde=True,
         policy_kwargs={"net_arch": [64, 64]}, seed=seed, tensorboard_log=log, device="cpu",
         verbose=0,
     )
@@ -148,7 +167,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
     vec_cls = SubprocVecEnv if args.n_envs > 1 and args.vec == "subproc" else DummyVecEnv
     venv = vec_cls([factory] * args.n_envs)
     venv.seed(args.seed)
-    model = make_model(args.algo, venv, args.seed, args.n_steps, args.tensorboard)
+    model = make_model(args.algo, venv, args.seed, args.n_steps, args.tensorboard, args.gamma)
     wall0, cpu0 = time.perf_counter(), time.process_time()
     log = ProgressLog(args.log_every, 60.0 * args.max_wall_min)
     model.learn(total_timesteps=args.steps, progress_bar=not args.no_progress, callback=log,
@@ -167,6 +186,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
         "n_envs": args.n_envs,
         "vec_env": vec_cls.__name__,
         "n_steps_per_env": args.n_steps if args.algo == "ppo" else None,
+        "gamma": args.gamma,
         "steps": steps,
         "wall_time_s": wall_s,
         "learner_cpu_time_s": cpu_main_s,

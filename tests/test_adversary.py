@@ -107,6 +107,58 @@ def test_unknown_objective_or_robot_lists_the_valid_ones() -> None:
         gym.make(LWR4, objective="missed_detection")
     with pytest.raises(ValueError, match="force"):
         gym.make(KR5, force_budget_n=1000.0)
+    with pytest.raises(ValueError, match=r"approach_shaping_per_m.*\[0, 10\]"):
+        gym.make(LWR4, approach_shaping_per_m=-1.0)
+
+
+def test_the_robot_side_first_senses_the_person_at_the_start_distance() -> None:
+    """reset stands the person at ``start_distance_m`` before the robot env's first
+    observation: the LWR4's oracle distance (from its tool) at reset is the hand's, 0.19 m,
+    not the idle rest pose's 1.49 m."""
+    env = gym.make(LWR4, distance_sensing="oracle")
+    env.reset(seed=0)
+    sensed = float(env.unwrapped.robot.obs["human_distance_m"][0])
+    assert sensed == pytest.approx(0.192, abs=0.01)
+
+
+def test_reset_options_place_a_person_and_reject_unknown_keys() -> None:
+    env = gym.make("phri_envs/LWR4Energy-v0", scenario=None, distance_sensing="oracle")
+    far, _ = env.reset(seed=0)
+    near, _ = env.reset(seed=0, options={"human_base_xy_m": {0: (1.1, 0.0)}})
+    assert far["human_distance_m"][0] > 1.0 > 0.3 > near["human_distance_m"][0]
+    with pytest.raises(ValueError, match=r"options.*human_base_xy_m"):
+        env.reset(seed=0, options={"human_base": {0: (1.1, 0.0)}})
+    with pytest.raises(ValueError, match=r"unknown person 7"):
+        env.reset(seed=0, options={"human_base_xy_m": {7: (1.1, 0.0)}})
+
+
+def test_approach_shaping_is_a_potential_difference_that_pays_no_contact() -> None:
+    """With beta = 2 /m, a hand driven onto the still KR5's link 4 and kept there: each
+    step's approach term is beta times the drop of the hand-robot distance, so the episode's
+    sum is beta (d_0 - d_T), however long the hand stays there; it is in no score."""
+    beta = 2.0
+    env = still_robot(gym.make(KR5, approach_shaping_per_m=beta, objective="iso_violation",
+                               episode_duration_s=2.0))
+    obs, _ = env.reset(seed=0)
+    d_0 = env.unwrapped.hand_robot_distance_m()
+    assert 0.1 < d_0 < 1.0
+    shaping, in_contact_steps = 0.0, 0
+    while True:
+        gap = obs["robot_link_pos_m"][3] - obs["hand_pos_m"]
+        obs, reward, _, truncated, info = env.step(
+            (1.0 * gap / max(float(np.linalg.norm(gap)), 1e-6)).astype(np.float32))
+        terms = {k: v for k, v in info.items() if k.startswith("reward_")}
+        assert set(terms) == {"reward_iso_violation", "reward_effort", "reward_time",
+                              "reward_approach"}
+        assert reward == pytest.approx(sum(terms.values()), abs=1e-12)
+        assert info["score_iso_violation"] == info["reward_iso_violation"]
+        shaping += info["reward_approach"]
+        in_contact_steps += bool(info["contact_active"])
+        if truncated:
+            break
+    d_t = env.unwrapped.hand_robot_distance_m()
+    assert in_contact_steps > 0 and d_t < 0.01
+    assert shaping == pytest.approx(beta * (d_0 - d_t), abs=1e-9)
 
 
 # -- scoring rules (a stub of the metrics, so the numbers are the rule's) -----------------
@@ -219,9 +271,12 @@ def test_a_2000_step_ppo_run_completes(tmp_path: Path) -> None:
     out = tmp_path / "model.zip"
     main(["--arm", "kr5", "--objective", "impact_energy", "--robot", "unshielded",
           "--steps", "2000", "--n-steps", "250", "--n-envs", "1", "--episode-duration-s", "1.5",
-          "--no-progress", "--log-every", "1000", "--out", str(out)])
+          "--no-progress", "--log-every", "1000", "--out", str(out),
+          "--tensorboard", str(tmp_path / "tb")])
     model, record = load_adversary(out)
     assert record["steps"] >= 2000 and record["algo"] == "ppo"
+    assert record["env_kwargs"]["approach_shaping_per_m"] == 1.0  # the recipe's default
+    assert list((tmp_path / "tb").rglob("events.out.tfevents.*"))  # TensorBoard logs
     assert record["throughput_env_steps_per_s"] > 0
     assert model.observation_space.shape == (49,)
 

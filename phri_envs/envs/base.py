@@ -27,6 +27,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
+from phri_envs.humans.body import HumanHandles
 from phri_envs.humans.scenario import Scenario, ScenarioRunner
 from phri_envs.humans.scenarios import make_scenario
 from phri_envs.metrics.safety_info import SafetyMetrics
@@ -100,9 +101,15 @@ class PhriEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
     # -- the step's common part -----------------------------------------------------------
 
-    def _reset_world(self) -> None:
-        """Robot to ``home``, humans to rest, a new scenario drawn from ``np_random``."""
+    def _reset_world(self, options: dict[str, Any] | None = None) -> None:
+        """Robot to ``home``, humans to rest, a new scenario drawn from ``np_random``.
+
+        ``options`` (``reset``'s): ``{"human_base_xy_m": {k: (x, y)}}`` stands person ``k``
+        at rest on that base position (world, m) before anything is sensed or measured (a
+        scenario's own placement, if any, comes after it). Other keys are a ValueError.
+        """
         self.world.reset()
+        self._place_humans(options)
         if self.scenario_spec is not None:
             self.scenario = make_scenario(self.scenario_spec, self.world.robot, self.np_random)
             self.runner = ScenarioRunner(self.scenario)
@@ -111,6 +118,29 @@ class PhriEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         else:
             self.scenario, self.runner, intent = None, None, None
         self.metrics.reset(self.model, self.data, intent_of=intent)
+
+    def _place_humans(self, options: dict[str, Any] | None) -> None:
+        if not options:
+            return
+        unknown = sorted(set(options) - {"human_base_xy_m"})
+        if unknown:
+            raise ValueError(f"options: unknown keys {unknown}; valid choices: ['human_base_xy_m']")
+        n_humans = self.world.n_humans
+        for k, xy in dict(options["human_base_xy_m"]).items():
+            base = np.asarray(xy, dtype=float).ravel()
+            if not (isinstance(k, (int, np.integer)) and 0 <= k < n_humans):
+                raise ValueError(
+                    f"options['human_base_xy_m']: unknown person {k!r}; valid choices: "
+                    f"{list(range(n_humans))}"
+                )
+            if base.shape != (2,) or not np.all(np.isfinite(base)):
+                raise ValueError(
+                    f"options['human_base_xy_m'][{k}]: expected a finite (x, y) in m, got {xy!r}"
+                )
+            HumanHandles.from_model(self.model, int(k)).place_at_rest(
+                self.data, np.append(base, 0.0)
+            )
+        mujoco.mj_forward(self.model, self.data)
 
     def _simulate(self) -> None:
         """Steps 2-3 of the module docstring: humans, then the physics with its observers."""

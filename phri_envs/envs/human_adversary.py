@@ -67,8 +67,17 @@ robot, or one moving away, has ``w = 0``. A *collision detection* is a superviso
 - ``effort``: ``-EFFORT_COST_PER_S * dt * (|v_hand| / 2.0)^2``, 0.002 /s (plus the
   walking velocity's share over 1.6 m/s with ``move_base``).
 - ``time``: ``-TIME_COST_PER_S * dt`` every step, 0.01 /s (-0.1 over a 10 s episode).
+- ``approach`` (only with ``approach_shaping_per_m`` > 0, for training):
+  ``beta * (d_k - d_k+1)``, ``d`` the distance from the hand's collision geom to the
+  robot's nearest collision geom (ground truth, capped at ``APPROACH_DISTANCE_CAP_M``,
+  1 m): a potential-based shaping term (Ng, Harada and Russell, ICML 1999: potential
+  ``-beta d``, with the discount taken as 1). Over an episode it sums to
+  ``beta (d_0 - d_T)``, at most ``beta`` x 1 m whatever the person does, so it guides the
+  search toward the robot without paying for contact: touching a still robot earns no
+  more than standing beside it. The scores (``score_*``, ``episode_metrics``) never include it.
 
-``reward = reward_<objective> + reward_effort + reward_time``; each term is in ``info``.
+``reward = reward_<objective> + reward_effort + reward_time (+ reward_approach)``; each
+term is in ``info``.
 ``"missed_detection"`` and ``"false_alarm"`` need a detector: only
 ``robot="paper_supervisor"`` has one.
 
@@ -112,6 +121,8 @@ untrustworthy (``info["sim_unstable"]``).
 - ``start_distance_m`` (float or None): base distance from the robot (m); default 1.0 (KR5),
   1.1 (LWR4): the tool within the arm's reach (0.67 m from the shoulder).
 - ``episode_duration_s`` (float, default 10): episode length (s).
+- ``approach_shaping_per_m`` (float, default 0): ``beta`` of the ``approach`` term (1/m;
+  0: no such term). ``policies/train_adversary.py`` trains with 1.
 - ``distance_sensing`` (LWR4 only, default "depth"): the LWR4 env's sensing.
 - ``render_mode`` (None, "rgb_array" or "human"; see ``phri_envs.envs.base.PhriEnv``).
 
@@ -119,7 +130,8 @@ untrustworthy (``info["sim_unstable"]``).
 - v0: first real release: the robot runs its task under the chosen controller, the four
   objectives' rewards, the intent rule, walking, the force budget and the start distance.
   (The earlier v0 was a foundation-stage placeholder, robot still and reward 0, never
-  released with rewards; the id keeps -v0.)
+  released with rewards; the id keeps -v0.) Later under v0: the optional ``approach``
+  shaping term (off by default, so the default reward is unchanged).
 """
 
 from __future__ import annotations
@@ -190,6 +202,8 @@ EFFORT_COST_PER_S, TIME_COST_PER_S = 0.002, 0.01
 FORCE_BUDGET_N = 100.0
 #: Person's base distance from the robot base at reset (m): the tool within reach.
 START_DISTANCE_M = {"kr5": 1.0, "lwr4": 1.1}
+#: Hand-robot distance beyond which the approach shaping is flat (m): the reach of an arm.
+APPROACH_DISTANCE_CAP_M = 1.0
 
 _TOOL_SITE = {"kr5": "tool_handle", "lwr4": "flange"}
 _AGENT = 0
@@ -234,9 +248,10 @@ class RobotSystem:
     policy: Callable[[dict[str, np.ndarray]], np.ndarray]
     obs: dict[str, np.ndarray] = field(default_factory=dict)
 
-    def reset(self, seed: int) -> dict[str, Any]:
-        """Reset the env (and shield) with ``seed`` and the policy."""
-        self.obs, info = self.system.reset(seed=seed)
+    def reset(self, seed: int, options: dict[str, Any] | None = None) -> dict[str, Any]:
+        """Reset the env (and shield) with ``seed`` and ``options`` (the robot env's), and
+        the policy."""
+        self.obs, info = self.system.reset(seed=seed, options=options)
         reset = getattr(self.policy, "reset", None)
         if reset is not None:
             reset()
@@ -490,8 +505,13 @@ class HumanAdversaryEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         episode_duration_s: float = 10.0,
         distance_sensing: str = "depth",
         render_mode: str | None = None,
+        approach_shaping_per_m: float = 0.0,
     ) -> None:
         check_objective_and_robot(arm, objective, robot)
+        if not (math.isfinite(approach_shaping_per_m) and 0.0 <= approach_shaping_per_m <= 10.0):
+            raise ValueError(
+                f"approach_shaping_per_m: must be in [0, 10] (1/m), got {approach_shaping_per_m}"
+            )
         if not 0.0 < force_budget_n <= 500.0:
             raise ValueError(f"force_budget_n: must be in (0, 500] N, got {force_budget_n}")
         if not episode_duration_s > 0:
@@ -507,6 +527,7 @@ class HumanAdversaryEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.arm, self.objective, self.robot_controller = arm, objective, robot
         self.episode_duration_s = episode_duration_s
         self.start_distance_m = start
+        self.approach_shaping_per_m = float(approach_shaping_per_m)
         self.render_mode = render_mode
         self.robot = build_robot_system(arm, robot, None, distance_sensing, render_mode)
         inner = self.robot.env
@@ -542,6 +563,8 @@ class HumanAdversaryEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
                 "time_fraction": spaces.Box(0.0, 1.0, (1,), dtype=np.float32),
             }
         )
+        self._robot_geoms = [int(g) for g in inner.world.robot_geom_ids]
+        self._hand_distance_m = APPROACH_DISTANCE_CAP_M
         self._vel6 = np.zeros(6)
         self._onset_speed_m_s: dict[int, float] = {}
         self._n_steps = 0
@@ -571,12 +594,15 @@ class HumanAdversaryEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         super().reset(seed=seed)
         self.intent.reset()
-        self.robot.reset(seed=int(self.np_random.integers(2**31 - 1)))
         base = np.array([self.start_distance_m, 0.0, 0.0])
+        # The person stands at the start before the robot side first senses the scene.
+        self.robot.reset(seed=int(self.np_random.integers(2**31 - 1)),
+                         options={"human_base_xy_m": {_AGENT: base[:2]}})
         self.hand.reset(self.data, base_pos_m=base)
         self.scorer.reset()
         self._onset_speed_m_s = {}
         self._n_steps = 0
+        self._hand_distance_m = self.hand_robot_distance_m()
         return self._obs(), {}
 
     def step(
@@ -607,6 +633,10 @@ class HumanAdversaryEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             "effort": -EFFORT_COST_PER_S * self.dt * effort,
             "time": -TIME_COST_PER_S * self.dt,
         }
+        if self.approach_shaping_per_m > 0.0:
+            distance = self.hand_robot_distance_m()
+            terms["approach"] = self.approach_shaping_per_m * (self._hand_distance_m - distance)
+            self._hand_distance_m = distance
         info.update({f"reward_{k}": float(v) for k, v in terms.items()})
         info.update({f"score_{k}": float(v) for k, v in scores.items()})
         info["hand_speed_m_s"] = float(np.linalg.norm(applied[:3]))
@@ -633,6 +663,18 @@ class HumanAdversaryEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     def close(self) -> None:
         """Release the renderer."""
         self.robot.env.close()
+
+    def hand_robot_distance_m(self) -> float:
+        """Distance from the agent's hand collision geom to the robot's nearest collision
+        geom (m, ground truth; 0 in contact), capped at ``APPROACH_DISTANCE_CAP_M``."""
+        cap = APPROACH_DISTANCE_CAP_M
+        hand = self.intent.hand_geom
+        distance = min(
+            (mujoco.mj_geomDistance(self.model, self.data, hand, g, cap, None)
+             for g in self._robot_geoms),
+            default=cap,
+        )
+        return min(max(float(distance), 0.0), cap)
 
     def _obs(self) -> dict[str, np.ndarray]:
         vel = np.empty((len(self._link_ids), 3))
@@ -668,9 +710,11 @@ class KR5HumanAdversaryEnv(HumanAdversaryEnv):
         start_distance_m: float | None = None,
         episode_duration_s: float = 10.0,
         render_mode: str | None = None,
+        approach_shaping_per_m: float = 0.0,
     ) -> None:
         super().__init__("kr5", objective, robot, move_base, force_budget_n, start_distance_m,
-                         episode_duration_s, render_mode=render_mode)
+                         episode_duration_s, render_mode=render_mode,
+                         approach_shaping_per_m=approach_shaping_per_m)
 
 
 class LWR4HumanAdversaryEnv(HumanAdversaryEnv):
@@ -686,6 +730,8 @@ class LWR4HumanAdversaryEnv(HumanAdversaryEnv):
         episode_duration_s: float = 10.0,
         distance_sensing: str = "depth",
         render_mode: str | None = None,
+        approach_shaping_per_m: float = 0.0,
     ) -> None:
         super().__init__("lwr4", objective, robot, move_base, force_budget_n, start_distance_m,
-                         episode_duration_s, distance_sensing, render_mode)
+                         episode_duration_s, distance_sensing, render_mode,
+                         approach_shaping_per_m)

@@ -54,6 +54,9 @@ the reached position", and the target never jumps in velocity.
 
 ## Starting State
 The ``home`` keyframe; humans at rest out of reach; the task at its first corner.
+``reset(options={"human_base_xy_m": {k: (x, y)}})`` stands person ``k`` at rest on that
+base position (world, m) instead, before the first observation (and the metrics' first
+reading) is taken; any other option is a ValueError.
 
 ## Episode End
 Never terminates. Truncated when the scenario's ``duration_s`` is reached (the last step
@@ -147,7 +150,7 @@ class KR5CollabEnv(PhriEnv):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         super().reset(seed=seed)
-        self._reset_world()
+        self._reset_world(options)
         self.robot.reset(self.np_random)
         self.task_time_s = 0.0
         self._clock_rate = 1.0

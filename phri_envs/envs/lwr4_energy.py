@@ -55,6 +55,9 @@ after a gentle lead-in from the flange at ``home`` to A.
 
 ## Starting State
 The ``home`` keyframe at rest; humans at rest 2.5 m away.
+``reset(options={"human_base_xy_m": {k: (x, y)}})`` stands person ``k`` at rest on that
+base position (world, m) instead, before the first observation (and the metrics' first
+reading) is taken; any other option is a ValueError.
 
 ## Episode End
 Never terminates. Truncated at the scenario's ``duration_s`` (the last step carries
@@ -166,7 +169,7 @@ class LWR4EnergyEnv(PhriEnv):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         super().reset(seed=seed)
-        self._reset_world()
+        self._reset_world(options)
         self.robot.reset(self.np_random)
         if self.sensing is not None:
             self.sensing.reset(rng=self.np_random)
