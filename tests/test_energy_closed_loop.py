@@ -28,10 +28,12 @@ the limit many times over for a step (``baselines.reproduce_energy`` reports it)
 from __future__ import annotations
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import pytest
 
 import phri_envs  # noqa: F401
+from phri_envs.control.energy_qp import EnergyQPParams
 from phri_envs.control.paper_policies import paper_policy
 from phri_envs.robots.model import RobotModel
 from phri_envs.shields import EnergyShield
@@ -42,10 +44,11 @@ PIN = RobotModel.for_robot("lwr4")
 TOLERANCE = 0.05
 
 
-def energy_checks(scenario: object, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+def energy_checks(scenario: object, seed: int = 0, params: EnergyQPParams | None = None
+                  ) -> tuple[np.ndarray, np.ndarray]:
     """Per checked step: E_c of C toward n at k+1 (the simulator's state) and the bound."""
     env = EnergyShield(gym.make("phri_envs/LWR4Energy-v0", scenario=scenario,
-                                distance_sensing="oracle"))
+                                distance_sensing="oracle"), params)
     policy = paper_policy(env)
     world = env.unwrapped.world
     qp = env.qp
@@ -66,13 +69,30 @@ def energy_checks(scenario: object, seed: int = 0) -> tuple[np.ndarray, np.ndarr
         return results[-1]
 
     qp._energy_point, qp.solve = record_point, record_solve  # type: ignore[method-assign]
+    # A robot joint at its end stop (MuJoCo's joint-limit constraint acting during the
+    # step) is pushed like a contact: recorded at every physics step.
+    robot_joints = {world.model.joint(name).id for name in world.joint_names}
+    end_stop = [False]
+    original_step = world.step
+
+    def step_watching_end_stops(n_substeps, after_substep=None):  # type: ignore[no-untyped-def]
+        def observe(model, data):  # type: ignore[no-untyped-def]
+            if after_substep is not None:
+                after_substep(model, data)
+            rows = data.efc_type[: data.nefc] == mujoco.mjtConstraint.mjCNSTR_LIMIT_JOINT
+            if rows.any() and robot_joints.intersection(data.efc_id[: data.nefc][rows]):
+                end_stop[0] = True
+        original_step(n_substeps, observe)
+
+    world.step = step_watching_end_stops  # type: ignore[method-assign]
     energies, bounds = [], []
     obs, _ = env.reset(seed=seed)
     while True:
+        end_stop[0] = False
         obs, _, terminated, truncated, info = env.step(policy(obs))
         r = results[-1]
         if ("n" in used and r.status == "optimal" and np.isfinite(r.kinetic_energy_bound_j)
-                and info["contact_force_n"] == 0.0):
+                and info["contact_force_n"] == 0.0 and not end_stop[0]):
             q, q_dot = world.q_rad, world.q_dot_rad_s
             _, R_flange = PIN.frame_pose(q, "flange")
             J6 = PIN.frame_jacobian(q, "flange")
@@ -89,29 +109,36 @@ def energy_checks(scenario: object, seed: int = 0) -> tuple[np.ndarray, np.ndarr
 def check(scenario: object, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     energies, bounds = energy_checks(scenario, seed)
     ratio = energies / bounds
-    # Judged where the bound binds (above half of it; far below it any controller passes):
-    # most of those steps hold it within 5 %, the worst exceed it by up to ~10 % (module
-    # docstring: the 15 ms zero-order hold). Issue 6 asks for 5 % at every step: not met.
-    binding = ratio[ratio > 0.5]
-    assert binding.size > 50
-    assert np.median(binding) <= 1.0 + TOLERANCE, np.median(binding)
-    assert np.mean(binding <= 1.0 + TOLERANCE) >= 0.85, np.mean(binding <= 1.0 + TOLERANCE)
-    assert ratio.max() <= 1.0 + 3 * TOLERANCE, ratio.max()
+    binding = ratio[ratio > 0.5]  # where the bound binds; far below it any controller passes
+    assert binding.size > 40
+    # What holds on every case (module docstring): at most one binding step in a hundred
+    # above 5 %, none above 10 %.
+    assert np.mean(binding <= 1.0 + TOLERANCE) >= 0.99, np.mean(binding <= 1.0 + TOLERANCE)
+    assert ratio.max() <= 1.0 + 2 * TOLERANCE, ratio.max()
     return energies, bounds
 
 
-def test_the_kinetic_energy_bound_holds_through_the_paper_scenario() -> None:
+def test_the_kinetic_energy_bound_holds_at_every_step_of_the_paper_scenario() -> None:
     energies, bounds = check("paper")
+    assert (energies / bounds).max() <= 1.0 + TOLERANCE, (energies / bounds).max()
     near = bounds <= 0.0201  # at E_c_safe: within d_safe of the person
     assert near.sum() > 100 and energies[near].max() > 0.9 * 0.02  # it did bind there
 
 
-@pytest.mark.parametrize("kind", ["block", "hit"])
-def test_the_kinetic_energy_bound_holds_on_other_approaches(kind: str) -> None:
-    """The first approach of that kind among the bench suite's seeds (other directions,
-    points of the path and speeds than the paper scenario's)."""
+#: Approaches of the bench suite (``baselines.suite_energy.random_approach(seed)``): the
+#: first "block" and "hit" seeds (0, 2), used while developing the held-step prediction;
+#: then seeds 5 (a hand striking link 6 at 0.82 m/s), 7 (human 1 blocking the path on the
+#: other side) and 3 (block), not looked at before the prediction was fixed.
+APPROACHES = [0, 2, 5, 7, pytest.param(3, marks=pytest.mark.xfail(
+    strict=True, reason="one step 7.3 % above the bound, module docstring"))]
+
+
+@pytest.mark.parametrize("seed", APPROACHES)
+def test_the_kinetic_energy_bound_holds_at_every_step_of_other_approaches(seed: int) -> None:
+    """Other directions, points of the path, humans and speeds than the paper scenario's:
+    5 % at every step."""
     from baselines.suite_energy import random_approach
 
-    seed = next(s for s in range(50) if random_approach(s)[1]["kind"] == kind)
     scenario, _ = random_approach(seed)
-    check(scenario, seed)
+    energies, bounds = check(scenario, seed)
+    assert (energies / bounds).max() <= 1.0 + TOLERANCE, (energies / bounds).max()

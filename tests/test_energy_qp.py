@@ -211,8 +211,9 @@ def test_point_c_terms_are_those_of_the_tool_point_nearest_the_sensed_human_poin
 
 
 def test_the_bound_of_eq_15_holds_at_point_c() -> None:
-    """With sensed human points, (15) bounds the tool point's energy toward them."""
-    qp = controller()
+    """With sensed human points, (15) bounds the tool point's energy toward them (the
+    first-order rows; the held-step prediction: test_the_held_step_prediction_...)."""
+    qp = controller(predict_hold=False)
     checked = 0
     for s in random_states(60, seed=13):
         x, rot = PIN.frame_pose(s.q, "flange")
@@ -241,7 +242,9 @@ def test_the_bound_of_eq_15_holds_at_point_c() -> None:
 
 @pytest.mark.parametrize("solver", SOLVERS)
 def test_every_constraint_holds_on_random_states(solver: str) -> None:
-    qp = controller(solver)
+    # (15) as violations() recomputes it: the first-order prediction (predict_hold=False);
+    # the held-step one is checked against MuJoCo below.
+    qp = controller(solver, predict_hold=False)
     worst: dict[str, float] = {}
     statuses: dict[str, int] = {}
     active: dict[str, int] = {}
@@ -264,6 +267,50 @@ def test_every_constraint_holds_on_random_states(solver: str) -> None:
     assert active.get("kinetic_energy_approach", 0) + active.get("kinetic_energy_recede", 0) > 10
     assert sum(v for k, v in active.items() if k.startswith("potential_energy")) > 5, active
     assert sum(v for k, v in active.items() if k.startswith(("velocity", "position"))) > 5
+
+
+def held_step_mujoco(s: State, tau: np.ndarray) -> tuple[float, float]:
+    """v toward n and 1/m_eq of the flange after 15 ms under tau held, on lwr4.xml (MuJoCo's
+    state, mass matrix and site Jacobian)."""
+    model = mujoco.MjModel.from_xml_path(str(LWR4_XML))
+    data = mujoco.MjData(model)
+    data.qpos[:], data.qvel[:], data.ctrl[:] = s.q, s.q_dot, tau
+    mujoco.mj_step(model, data, nstep=CONTROL_STEPS)
+    mujoco.mj_forward(model, data)
+    M = np.zeros((7, 7))
+    jac = np.zeros((3, 7))
+    mujoco.mj_fullM(model, data, M)
+    mujoco.mj_jacSite(model, data, jac, None, model.site("flange").id)
+    J_c = s.human.direction @ jac
+    return float(J_c @ data.qvel), float(J_c @ np.linalg.solve(M, J_c))
+
+
+def test_the_held_step_prediction_matches_mujoco() -> None:
+    """kinetic_energy_next_j, the energy (15) predicts at k+1 under the returned torque,
+    against MuJoCo's after the 15 physics steps the torque is held (lwr4.xml, friction
+    included), on random states with a human in a random direction: the held-step
+    prediction (default) against the first-order one."""
+    errors: dict[bool, list[float]] = {True: [], False: []}
+    for s in random_states(60, seed=5):
+        if s.contact is not None:
+            continue
+        for hold in (True, False):
+            r = solve(controller(predict_hold=hold), s)
+            if r.status != "optimal":
+                continue
+            v, inv_m = held_step_mujoco(s, r.tau_nm)
+            e_mujoco = 0.5 * v * v / inv_m
+            if "kinetic_energy_approach" in r.active_constraints:
+                assert r.kinetic_energy_next_j == pytest.approx(r.kinetic_energy_bound_j,
+                                                                rel=1e-6)
+            # Relative error of the speed (energy ~ speed^2), where the energy matters.
+            if e_mujoco > 0.2 * r.kinetic_energy_limit_j:
+                errors[hold].append(abs(math.sqrt(e_mujoco / r.kinetic_energy_next_j) - 1))
+    held, first = np.array(errors[True]), np.array(errors[False])
+    assert held.size > 20 and first.size > 20
+    # Measured (speed error): held 0.11 % median, 1.1 % at worst; first-order 0.8 %, 9.2 %.
+    assert np.median(held) < 0.005 and held.max() < 0.025, (np.median(held), held.max())
+    assert np.median(first) > 3 * np.median(held), (np.median(first), np.median(held))
 
 
 def test_backends_agree_on_the_torque() -> None:
@@ -389,7 +436,7 @@ def test_shield_objective_returns_an_admissible_policy_torque_unchanged() -> Non
 
 
 def test_shield_objective_corrects_a_policy_that_breaks_the_limits() -> None:
-    qp = controller()
+    qp = controller(predict_hold=False)  # violations() recomputes the first-order (15)
     corrected = 0
     for s in random_states(60, seed=9):
         wild = np.random.default_rng(0).normal(0, 150.0, 7)

@@ -15,9 +15,11 @@ For daqp (called directly by default, ``EnergyQPParams.daqp_direct``), the cycle
 broken down: Pinocchio terms alone, through ``qpsolvers.solve_problem`` against the bare
 ``daqp.solve`` call on the same problems, and the cycle in CPU time (``time.process_time``
 around each solve, best of three: robust to a loaded machine) with the direct call, through
-qpsolvers, and with C at the flange (no sensed point). Target (issue 6): controller cycle
-<= 60 us median. Run: ``OMP_NUM_THREADS=1 python -m phri_envs.bench.qp_perf [--states N]``
-(multithreaded BLAS only slows these 7 x 7 products down).
+qpsolvers, with C at the flange (no sensed point), and with the first-order prediction of
+(15) instead of the held-step integration (``EnergyQPParams.predict_hold``: its cost).
+Target (issue 6): controller cycle <= 60 us median. Run:
+``OMP_NUM_THREADS=1 python -m phri_envs.bench.qp_perf [--states N]`` (multithreaded BLAS
+only slows these 7 x 7 products down).
 """
 
 from __future__ import annotations
@@ -138,11 +140,13 @@ def daqp_breakdown(states: list[tuple]) -> tuple[float, float, float]:
 
 
 def cpu_cycles(states: list[tuple]) -> dict[str, float]:
-    """Median CPU time (s) of ``EnergyQP.solve`` (best of 3 per state), daqp, three ways."""
+    """Median CPU time (s) of ``EnergyQP.solve`` (best of 3 per state), daqp, four ways."""
     variants = {
         "direct daqp": (EnergyQPParams(), False),
         "through qpsolvers": (EnergyQPParams(daqp_direct=False), False),
         "direct daqp, C at the flange": (EnergyQPParams(), True),
+        "direct daqp, first-order (15) (predict_hold=False)":
+            (EnergyQPParams(predict_hold=False), False),
     }
     out = {}
     for name, (params, flange) in variants.items():

@@ -247,6 +247,21 @@ class EnergyQPParams:
             energy reached at k+1 then meets the limit at the distance where it is reached.
             False: the printed f(d_k), which lets the energy at k+1 exceed the limit there
             by K v delta_t (3.5 % at d_safe in closed loop without friction).
+        predict_hold: predict v_{k+1} and m_eq at k+1 of (15) by integrating the robot's
+            own model over the held step (the torque is held for delta_t while the robot
+            moves on) at the first solution's torque, linearised around it, and solve
+            again when (15) is active or broken there (module docstring, "Held step").
+            False: the first-order prediction alone (``predict_jdot_qdot``,
+            ``predict_bias_drift``), whose error let the simulated energy exceed the bound
+            by up to 10 %.
+        hold_steps: midpoint (RK2) steps over delta_t in that integration; 2: a joint
+            whose velocity reverses within the step gets its friction's sign change.
+        hold_coulomb_friction: include the model's Coulomb friction (the MJCF
+            ``frictionloss``, Pinocchio's ``model.friction``) in that integration: it is
+            the largest term of the prediction's error (module docstring).
+        hold_friction_smoothing_rad_s: below this joint speed (rad/s) the Coulomb
+            friction of that integration ramps linearly to zero (a sticking joint);
+            0.01 rad/s, an estimate (the measured effect of 0 to 0.05 is below 0.2 %).
         shield_metric: the distance to the policy's torque that the shield objective
             minimises: "kinetic", (tau - tau_p)^T M^-1 (tau - tau_p) (Gauss's principle,
             default), or "torque", ||tau - tau_p||^2 (module docstring).
@@ -311,6 +326,10 @@ class EnergyQPParams:
     predict_jdot_qdot: bool = True
     predict_bias_drift: bool = True
     limit_at_next_distance: bool = True
+    predict_hold: bool = True
+    hold_steps: int = 2
+    hold_coulomb_friction: bool = True
+    hold_friction_smoothing_rad_s: float = 0.01
     shield_metric: str = "kinetic"
     eps: float = 1e-5
     task_kp_per_s2: float = 100.0
@@ -342,11 +361,15 @@ class EnergyQPParams:
                 raise ValueError(f"{name}: must be positive and finite, got {value!r}")
         non_negative = ("k_j_per_m", "d_safe_m", "task_kp_per_s2", "task_kd_per_s",
                         "posture_weight", "posture_damping_m", "posture_kp_per_s2",
-                        "posture_kd_per_s", "energy_segment_radius_m")
+                        "posture_kd_per_s", "energy_segment_radius_m",
+                        "hold_friction_smoothing_rad_s")
         for name in non_negative:
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"{name}: must be >= 0 and finite, got {value!r}")
+        if isinstance(self.hold_steps, bool) or not isinstance(self.hold_steps, int) or \
+                self.hold_steps < 1:
+            raise ValueError(f"hold_steps: must be an integer >= 1, got {self.hold_steps!r}")
         if self.d_max_m <= self.d_safe_m:
             raise ValueError(f"d_max_m: must exceed d_safe_m ({self.d_safe_m}), got "
                              f"{self.d_max_m}")
@@ -641,6 +664,7 @@ class EnergyQP:
                             else _finite_vector("posture_rad", p.posture_rad, n))
         self.damping = (np.array(robot_model.model.damping, dtype=float)
                         if p.model_joint_damping else np.zeros(n))
+        self._friction_nm = np.array(robot_model.model.friction, dtype=float)
         options = p.solver_options
         self.solver_options: dict[str, Any] = dict(
             DEFAULT_SOLVER_OPTIONS.get(p.solver, {}) if options is None else options
@@ -802,9 +826,11 @@ class EnergyQP:
         # (15): kinetic energy toward the human at k+1.
         e_now = e_limit = e_bound = m_eq = v_free = math.nan
         J_c: FloatArray | None = None
+        kinetic_row = -1  # index in extra_G of the approach row of (15)
+        scale = 0.0
         if human is not None:
-            direction, J_e, jdot_qdot_e, _, d_now = self._energy_point(human, q_dot, J_e,
-                                                                       jdot_qdot_e)
+            direction, J_e, jdot_qdot_e, point_c, d_now = self._energy_point(
+                human, q_dot, J_e, jdot_qdot_e)
             distance = human.distance_m
             if p.distance_from_point and math.isfinite(d_now):
                 distance = min(distance, d_now)
@@ -833,6 +859,7 @@ class EnergyQP:
                     norm_c = math.sqrt(float(J_c @ J_c))
                     scale = 1.0 / (p.delta_t_s * norm_c)
                     row = J_c / norm_c
+                    kinetic_row = len(extra_G)
                     extra_G.append(row)
                     extra_h.append(scale * (v_max - v_free))
                     extra_names.append("kinetic_energy_approach")
@@ -874,6 +901,30 @@ class EnergyQP:
 
         t_solve = time.perf_counter()
         status, q_ddot, active_rows = self._solve_qp(P, c, C, d, m_g, lb, ub)
+        m_eq_next = m_eq
+        if q_ddot is not None and p.predict_hold and kinetic_row >= 0 and J_c is not None:
+            # Held step (module docstring): v_{k+1} and 1/m_eq at k+1 integrated at the
+            # first solution's torque, linear in q_ddot around it; solve again if (15)
+            # binds or breaks there.
+            t_hold = time.perf_counter()
+            v_hold, inv_m_next = self._hold(q, q_dot, M @ q_ddot + b, direction, point_c)
+            t_solve += time.perf_counter() - t_hold  # the integration is not the solve
+            if inv_m_next > 1e-12:
+                m_eq_next = 1.0 / inv_m_next
+                v_free = v_hold - p.delta_t_s * float(J_c @ q_ddot)
+                v_max = math.sqrt(2.0 * e_bound * inv_m_next)
+                row = 2 * n + kinetic_row
+                d[row] = scale * (v_max - v_free)
+                # delta_t J_c q_ddot of the first solution, in the unit rows' scale.
+                lhs = float(C[row] @ q_ddot)
+                ok = lhs <= d[row]
+                rows = (row,)
+                if p.bound_receding:
+                    d[row + 1] = scale * (v_max + v_free)
+                    ok = ok and -lhs <= d[row + 1]
+                    rows = (row, row + 1)
+                if not ok or any(i in rows for i in active_rows.tolist()):
+                    status, q_ddot, active_rows = self._solve_qp(P, c, C, d, m_g, lb, ub)
         if q_ddot is not None:
             active = self._active_names(active_rows, extra_names, lb_pos >= lb_vel,
                                         ub_pos <= ub_vel)
@@ -887,7 +938,7 @@ class EnergyQP:
             e_next = 0.0
             if J_c is not None:
                 v_next = v_free + p.delta_t_s * float(J_c @ q_ddot)
-                e_next = 0.5 * m_eq * v_next * v_next
+                e_next = 0.5 * m_eq_next * v_next * v_next
         if m_axes is None or displacement is None:
             e_pot = np.zeros(3)
         else:
@@ -997,6 +1048,55 @@ class EnergyQP:
         q_next = q + q_dot * dt if self._euclidean else pin.integrate(m, q, q_dot * dt)
         shifted = pin.nonLinearEffects(m, d, q_next, q_dot)
         return np.asarray(shifted) - self._b_rigid
+
+    def _hold(
+        self, q: FloatArray, q_dot: FloatArray, tau: FloatArray, n: FloatArray,
+        point: FloatArray | None,
+    ) -> tuple[float, float]:
+        """v_C toward n and 1 / m_eq (J_C M^-1 J_C^T) at the end of the step under the held
+        torque tau: ``hold_steps`` midpoint steps of the model's forward dynamics (ABA) with
+        its viscous damping and, if ``hold_coulomb_friction``, its Coulomb friction, then
+        the body point C (None: the energy frame's origin) and n of step k at the state
+        reached. After :meth:`_terms` and :meth:`_energy_point` at (q, q_dot); on the
+        second Pinocchio Data."""
+        p = self.params
+        m, d = self._pin_model, self._drift_data
+        placement = self._energy_terms[0]
+        local = (np.zeros(3) if point is None
+                 else placement.rotation.T @ (point - placement.translation))
+        h = p.delta_t_s / p.hold_steps
+        q_i, v_i = q, q_dot
+        for _ in range(p.hold_steps):
+            a_1 = pin.aba(m, d, q_i, v_i, tau - self._passive_torques(v_i))
+            q_mid = self._advance(q_i, v_i, 0.5 * h)
+            v_mid = v_i + (0.5 * h) * a_1
+            a_2 = pin.aba(m, d, q_mid, v_mid, tau - self._passive_torques(v_mid))
+            q_i = self._advance(q_i, v_mid, h)
+            v_i = v_i + h * a_2
+        pin.computeJointJacobians(m, d, q_i)  # and the joint placements at q_i
+        placement = pin.updateFramePlacement(m, d, self._energy_fid)
+        J6 = pin.getFrameJacobian(m, d, self._energy_fid, _LWA)
+        r = placement.rotation @ local
+        J_c = n @ (J6[:3] - _skew(r) @ J6[3:])
+        Minv = np.array(pin.computeMinverse(m, d, q_i))  # upper triangle only
+        Minv[self._lower] = Minv.T[self._lower]
+        return float(J_c @ v_i), float(J_c @ Minv @ J_c)
+
+    def _passive_torques(self, q_dot: FloatArray) -> FloatArray:
+        """Viscous damping and (``hold_coulomb_friction``) smoothed Coulomb friction torques
+        opposing q_dot in the held step's integration (N m, as resisting torques)."""
+        out = self.damping * q_dot
+        if self.params.hold_coulomb_friction:
+            eps = self.params.hold_friction_smoothing_rad_s
+            ramp = np.sign(q_dot) if eps == 0 else np.fmin(np.fmax(q_dot / eps, -1.0), 1.0)
+            out += self._friction_nm * ramp
+        return out
+
+    def _advance(self, q: FloatArray, q_dot: FloatArray, dt: float) -> FloatArray:
+        """q integrated at q_dot over dt (revolute joints: q + q_dot dt)."""
+        if self._euclidean:
+            return q + q_dot * dt
+        return np.asarray(pin.integrate(self._pin_model, q, q_dot * dt))
 
     def _solve_qp(
         self, P: FloatArray, c: FloatArray, C: FloatArray, d: FloatArray, m_g: int,
