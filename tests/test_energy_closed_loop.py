@@ -8,16 +8,25 @@ direction n it used, recomputed from the simulator's joint state at the end of t
 the bound the QP imposed (eq. 15 at k+1). On the "paper" scenario and on approaches of the
 bench suite (``baselines.suite_energy``: other points, directions and speeds).
 
-Issue 6 asks for 5 % at every step. Measured (paper scenario, oracle, seed 0), over the
-steps where the bound binds (energy above half of it, 439 of 1063 checked steps): 87.5 %
-within 5 %, the 90th percentile 5.5 % above, the worst 10.4 % above the bound, all at
-E_c_safe = 0.02 J (a 5 % speed error). The same torques on lwr4.xml alone give the same
-excess (7 % without its Coulomb friction, which the controller's model lacks): it is the
-error of the paper's one-step prediction v_{k+1} = v_k + delta_t v_dot_k while the torque is
-held for 15 ms (the drift of gravity and Coriolis torques over the step is predicted, to
-first order; the change of the velocity-product terms with q_dot over the step is not).
-Hence the bounds below: the median within 5 %, at least 85 % of the binding steps within 5
-%, 15 % at worst.
+Steps during which a robot joint hits its end stop (MuJoCo's joint-limit constraint acts)
+are excluded like contacts: the stop pushes the robot back, which no controller model
+knows (up to 27 % above the bound there, suite seeds 3 and 9).
+
+Issue 6 asks for 5 % at every step. Measured with the held-step prediction of (15)
+(``EnergyQPParams.predict_hold``, the default; figures over the steps where the bound
+binds, energy above half of it: median / 90th percentile / worst excess, share within 5 %;
+before, with the first-order prediction, in brackets): "paper" (oracle, seed 0, 441 of 1064
+checked steps binding) -0.2 % / +1.2 % / +4.0 %, 100 % (+1.1 % / +5.5 % / +10.4 %, 87 %);
+suite seed 0 (block) -0.1 / +1.7 / +4.3 %, 100 % (+1.9 / +5.0 / +10.1 %, 90 %); seed 2 (hit
+the tool) -0.2 / +1.6 / +3.3 %, 100 % (+1.8 / +4.2 / +6.8 %, 98 %); and, not used while
+developing it, seed 5 (a hand striking link 6 at 0.82 m/s) -0.2 / +0.8 / +2.8 %, 100 %;
+seed 7 (the other human blocking the path) +0.2 / +2.0 / +4.9 %, 100 % (+3.3 / +10.3 /
++22.9 %, 67 %); seed 3 (block) -0.3 / +1.3 / +7.3 %, 99.6 %: one step above 5 % (a joint
+reversing in a 37 m/s^2 braking step, the first after a braking one: the model's Coulomb
+friction differs from the simulator's there), marked xfail. Asserted on every case: at
+least 99 % of the binding steps within 5 %, none above 10 %; and 5 % at every step except
+on seed 3. The margin left (4.9 % on seed 7) is the joint velocity noise (0.5 % of the
+speed bound, one standard deviation) and the friction model's residual error: it is small.
 
 The ground truth's own kinetic energy (``info["kinetic_energy_j"]``, at the tool point
 nearest the nearest human point) is not the quantity bounded here: when the nearest human
@@ -129,8 +138,9 @@ def test_the_kinetic_energy_bound_holds_at_every_step_of_the_paper_scenario() ->
 #: first "block" and "hit" seeds (0, 2), used while developing the held-step prediction;
 #: then seeds 5 (a hand striking link 6 at 0.82 m/s), 7 (human 1 blocking the path on the
 #: other side) and 3 (block), not looked at before the prediction was fixed.
-APPROACHES = [0, 2, 5, 7, pytest.param(3, marks=pytest.mark.xfail(
-    strict=True, reason="one step 7.3 % above the bound, module docstring"))]
+APPROACHES = (0, 2, 5, 7, 3)
+#: Seeds with a step above 5 % (module docstring): what holds is asserted, then xfail.
+KNOWN_EXCESS = frozenset({3})
 
 
 @pytest.mark.parametrize("seed", APPROACHES)
@@ -141,4 +151,8 @@ def test_the_kinetic_energy_bound_holds_at_every_step_of_other_approaches(seed: 
 
     scenario, _ = random_approach(seed)
     energies, bounds = check(scenario, seed)
-    assert (energies / bounds).max() <= 1.0 + TOLERANCE, (energies / bounds).max()
+    worst = (energies / bounds).max()
+    if seed in KNOWN_EXCESS:
+        assert worst > 1.0 + TOLERANCE  # fixed: drop the seed from KNOWN_EXCESS
+        pytest.xfail(f"seed {seed}: a step {worst - 1:.1%} above the bound (module docstring)")
+    assert worst <= 1.0 + TOLERANCE, worst

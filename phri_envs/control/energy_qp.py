@@ -58,12 +58,70 @@ Kinetic energy (15)
     exceeded the bound by up to 11.1 % without it, 10.4 % with it (90th percentile 6.5 % ->
     5.2 %); what remains is the change of the velocity-product terms with q_dot over the
     step and the Coulomb friction the model lacks (tests/test_energy_closed_loop.py).
+    This first-order prediction is what the QP's first solve uses; by default it is then
+    replaced by the held step's (below).
     The limit itself is taken at the distance the end effector can reach within the step,
     d - delta_t v_max(d), rather than at d_k (``limit_at_next_distance``): approaching,
     E_c_limit falls by K v delta_t per step, and the energy at k+1 is judged against the
     limit at the distance of k+1. When J_C M^-1 J_C^T vanishes (the end effector cannot
     move along n at all), v = 0 identically and the rows are dropped. The rows of (15) and
     (16) are scaled to unit norm: ProxQP otherwise declared feasible problems infeasible.
+
+Held step (``predict_hold``, default)
+    The torque is held for delta_t = 15 ms (15 physics steps at 1 kHz) while the robot moves
+    on; what (15) must bound is 1/2 m_eq(q_{k+1}) (J_C(q_{k+1}) q_dot_{k+1})^2 at the end of
+    that. Measured on the "paper" scenario (EnergyShield, oracle, seed 0; diagnostics in
+    the project notes, ``notes/diag/energy``), the first-order prediction above missed
+    the simulated v_C at k+1 by up to 4.8 % of the speed bound, in four parts of
+    comparable size: the joints' Coulomb friction (lwr4.xml's ``frictionloss``, not in b:
+    up to 2.5 %), the second-order terms of the held step (velocity-product and gravity
+    terms changing with q and q_dot over 15 ms: up to 2.1 %), the noise of the measured
+    joint velocities (up to 1.5 %), and m_eq changing with q over the step (up to 2.9 % of
+    the energy). Hence, after the first solve, at its torque tau_0: ``hold_steps``
+    midpoint steps of the model's forward dynamics (Pinocchio's ABA, the same rigid-body
+    model, with its viscous damping and, ``hold_coulomb_friction``, its Coulomb friction
+    F ramped linearly to zero below ``hold_friction_smoothing_rad_s``) give q_{k+1},
+    q_dot_{k+1}, hence v_hold = J_C(q_{k+1}) q_dot_{k+1} of the same body point C along the
+    same n and 1/m_eq at q_{k+1}. Linearised around tau_0 with the sensitivity
+    delta_t J_C M^-1 of the first-order rows, v_{k+1} = v_hold + delta_t J_C (q_ddot -
+    q_ddot_0): the rows of (15) get the new right-hand side (and v_max the m_eq of
+    q_{k+1}), and the QP is solved again when they were active at q_ddot_0 or are broken
+    there (otherwise q_ddot_0 remains the optimum: a sequential linearisation, one
+    step). Against MuJoCo's 15 steps on random states (tests/test_energy_qp.py) the
+    speed's error is 0.11 % median and 1.1 % at worst, against 0.8 % and 9.2 % first
+    order. In closed loop (tests/test_energy_closed_loop.py: EnergyShield around the
+    paper policy, oracle, the simulated energy at k+1 against the bound, contact and
+    end-stop steps excluded; figures over the steps where the bound binds: median / 90th
+    percentile / worst excess, share within 5 %):
+
+    =========================  ===============================  ===============================
+    case                       first-order (predict_hold=False) held step (default)
+    =========================  ===============================  ===============================
+    "paper", seed 0            +1.1 % / +5.5 % / +10.4 %, 87 %  -0.2 % / +1.2 % / +4.0 %, 100 %
+    suite seed 0 (block)       +1.9 % / +5.0 % / +10.1 %, 90 %  -0.1 % / +1.7 % / +4.3 %, 100 %
+    suite seed 2 (hit, tool)   +1.8 % / +4.2 % / +6.8 %, 98 %   -0.2 % / +1.6 % / +3.3 %, 100 %
+    suite seed 5 (hit, link6)  -0.2 % / +2.1 % / +4.7 %, 100 %  -0.2 % / +0.8 % / +2.8 %, 100 %
+    suite seed 7 (block)       +3.3 % / +10.3 % / +22.9 %, 67 % +0.2 % / +2.0 % / +4.9 %, 100 %
+    suite seed 3 (block)       +0.6 % / +6.7 % / +16.6 %, 83 %  -0.3 % / +1.3 % / +7.3 %, 99.6 %
+    suite seed 9 (block)       +1.4 % / +5.0 % / +8.9 %, 90 %   -0.1 % / +1.0 % / +2.8 %, 100 %
+    =========================  ===============================  ===============================
+
+    Seeds 0 and 2 were used while developing this (with "paper"); 3, 5, 7 and 9 were run
+    only after. What remains: the velocity noise (a 0.5 % standard deviation of the speed
+    bound at E_c_safe), and the friction model's difference from the simulator's soft
+    friction when joints reverse within a step (the one step of seed 3 at +7.3 %: a 37
+    m/s^2 deceleration, the first step after a braking one; its prediction from the
+    noise-free state misses by as much). A joint hitting its end stop within the step (the
+    simulator's joint-limit constraint pushes it back, which no model here knows) exceeded
+    the bound by up to 27 % (seeds 3 and 9): those steps are excluded like contacts.
+    Cost: four ABA passes, a Jacobian and M^-1 at q_{k+1}, and the second solve when (15)
+    binds; the controller cycle's CPU time rose by a factor of 1.5 on the random states of
+    ``phri_envs.bench.qp_perf`` (the two variants interleaved, best of 5 per state; on a
+    machine shared with a training, where absolute figures were 2 to 4 times the quiet
+    machine's 118 us). A one-step disturbance observer (the error of the previous
+    step's prediction added to this one's) was considered: it would cancel the slow part
+    (friction) on a real robot too, but doubles the velocity noise's variance and lags
+    the transients where the excess is largest; the model's own friction was used instead.
 
 The point C of eqs. (2), (7)
     The paper's C is "the closest point [of] the robot segment" to the obstacle, and the
