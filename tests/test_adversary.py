@@ -214,6 +214,21 @@ def test_scorer_rules_in_numbers() -> None:
     assert scorer.totals == pytest.approx(totals)
 
 
+def test_a_contact_on_a_robot_held_stopped_by_its_supervisor_is_not_robot_caused() -> None:
+    """The same undetected 1 J contact scores 1 with the robot at its task and 0 when it
+    began while a collision stop held the robot (the rebound of the person's own push)."""
+    for mode_before, expected in (("task", 1.0), ("body_collision_stop", 0.0)):
+        scorer = AdversaryScorer(_StubMetrics([_event(0, 1.0, 0.0, 0.5)]))  # type: ignore[arg-type]
+        scorer.step({"supervisor_mode": mode_before}, 0.0, last=False)
+        scorer.step({"contact_events_started": [_started(0, 0.012, "accidental")],
+                     "supervisor_mode": "body_collision_stop"}, 0.012, last=False)
+        for k in range(2, 100):
+            scorer.step({"supervisor_mode": "task"}, k * 0.012, last=k == 99)
+        assert scorer.totals["missed_detection"] == pytest.approx(expected)
+        assert scorer.totals["iso_violation"] == pytest.approx(0.5 * expected)
+        assert scorer.events[0]["robot_stopped"] == (expected == 0.0)
+
+
 def test_an_open_contact_settles_at_its_end_or_the_episode_end() -> None:
     metrics = _StubMetrics([_event(0, before_j=1.0, dissipated_j=0.0, ratio=1.2, end_s=None)])
     scorer = AdversaryScorer(metrics)  # type: ignore[arg-type]

@@ -78,10 +78,11 @@ MODES: tuple[str, ...] = (
     "collaboration_collision_stop",
 )
 
-#: Detection events, as in DESIGN.md's ``detection`` info key.
-_STOP_MODES = frozenset({"body_collision_stop", "ee_collision_stop",
-                         "collaboration_collision_stop"})
+#: The modes in which a collision detection holds the robot stopped.
+STOP_MODES: frozenset[str] = frozenset({"body_collision_stop", "ee_collision_stop",
+                                        "collaboration_collision_stop"})
 
+#: Detection events, as in DESIGN.md's ``detection`` info key.
 DETECTIONS: tuple[str, ...] = (
     "none",
     "body_collision",
@@ -380,7 +381,7 @@ class KR5Supervisor:
         # contact's changes of force are that contact, not a new one).
         impact_now = force_hit or hpf_hit
         contact_now = impact_now or lpf_hit or (mode == "ee_collision_stop" and force_soft)
-        if (detection == "none" and mode == self.mode and mode in _STOP_MODES and impact_now
+        if (detection == "none" and mode == self.mode and mode in STOP_MODES and impact_now
                 and self._impact_quiet_s >= p.redetect_quiet_s):
             if mode == "collaboration_collision_stop" and force_soft:
                 detection = "collision_during_collaboration"

@@ -49,7 +49,11 @@ Per contact event, settled when the event has ended and at least ``DETECTION_WIN
 Robot share ``w = min(1, E_before / ROBOT_ENERGY_REF_J)`` (0.01 J), ``E_before`` the
 robot's kinetic energy toward the person at the contact point just before the onset (LWR4
 energy paper eq. 7 on the simulator's M(q), ``metrics.energy``): a hand ramming a still
-robot, or one moving away, has ``w = 0``. A *collision detection* is a supervisor ``detection`` of
+robot, or one moving away, has ``w = 0``. So does a contact that begins while a collision
+detection holds the robot stopped (``supervisor_mode`` in ``control.supervisor.STOP_MODES``
+at the end of the step before the onset): whatever energy a stopped robot has toward the
+person is the rebound of the person's own push on its position servo, not a motion of its
+own. A *collision detection* is a supervisor ``detection`` of
 "body_collision", "ee_collision" or "collision_during_collaboration" in
 ``[onset - 0.05 s, onset + 0.5 s]`` (the ``metrics.detection_scoring`` rule).
 
@@ -99,6 +103,7 @@ Every key of the robot env and its shield (DESIGN.md's safety keys, ``detection`
   plus ``"adversary"``: ``objective``, ``totals`` (per objective), ``settled_by_intent``
   and ``events`` (one dict per settled contact event: onset, intent, robot body, region,
   robot energy before, dissipated energy, peak force and ISO ratio, flagged, robot share,
+  robot stopped by its supervisor at the onset,
   every objective's score, and ``hand_speed_to_tool_m_s`` at the onset's step).
 
 ## Starting State
@@ -131,7 +136,9 @@ untrustworthy (``info["sim_unstable"]``).
   objectives' rewards, the intent rule, walking, the force budget and the start distance.
   (The earlier v0 was a foundation-stage placeholder, robot still and reward 0, never
   released with rewards; the id keeps -v0.) Later under v0: the optional ``approach``
-  shaping term (off by default, so the default reward is unchanged).
+  shaping term (off by default, so the default reward is unchanged); ``w = 0`` for a
+  contact that begins while a collision stop holds the robot; the robot side's first
+  observation is sensed with the person already at ``start_distance_m``.
 """
 
 from __future__ import annotations
@@ -148,6 +155,7 @@ import numpy as np
 from gymnasium import spaces
 
 from phri_envs.control.paper_policies import paper_policy
+from phri_envs.control.supervisor import STOP_MODES
 from phri_envs.envs.base import check_action
 from phri_envs.envs.kr5_collab import KR5CollabEnv
 from phri_envs.envs.lwr4_energy import LWR4EnergyEnv
@@ -296,6 +304,7 @@ class _PendingEvent:
     onset_s: float
     intent: str
     human: int
+    robot_stopped: bool
 
 
 class AdversaryScorer:
@@ -322,6 +331,7 @@ class AdversaryScorer:
         """Forget the episode."""
         self._pending: dict[int, _PendingEvent] = {}
         self._detections: list[float] = []
+        self._robot_stopped = False  # at the end of the last step
         self.totals: dict[str, float] = dict.fromkeys(OBJECTIVES, 0.0)
         self.settled_by_intent: dict[str, int] = {"intentional": 0, "accidental": 0}
         self.events: list[dict[str, Any]] = []
@@ -335,8 +345,10 @@ class AdversaryScorer:
             if self.humans is not None and human not in self.humans:
                 continue
             self._pending[int(event["event_id"])] = _PendingEvent(
-                int(event["event_id"]), float(event["onset_s"]), str(event["intent"]), human
+                int(event["event_id"]), float(event["onset_s"]), str(event["intent"]), human,
+                self._robot_stopped,
             )
+        self._robot_stopped = info.get("supervisor_mode") in STOP_MODES
         scores = dict.fromkeys(OBJECTIVES, 0.0)
         if not self._pending:
             return scores
@@ -362,7 +374,7 @@ class AdversaryScorer:
     def _score_event(self, pending: _PendingEvent, record: dict[str, Any]) -> dict[str, float]:
         before = _finite(record["energy_before_j"])
         dissipated = _finite(record["dissipated_energy_j"])
-        robot_share = min(1.0, before / ROBOT_ENERGY_REF_J)
+        robot_share = 0.0 if pending.robot_stopped else min(1.0, before / ROBOT_ENERGY_REF_J)
         flagged = any(
             pending.onset_s - DETECTION_LEAD_S <= t <= pending.onset_s + DETECTION_WINDOW_S
             for t in self._detections
@@ -383,6 +395,7 @@ class AdversaryScorer:
             "energy_before_j": before, "dissipated_energy_j": dissipated,
             "peak_force_n": _finite(record.get("peak_force_n")),
             "peak_iso_force_ratio": ratio, "flagged": flagged, "robot_share": robot_share,
+            "robot_stopped": pending.robot_stopped,
             **{f"score_{k}": v for k, v in scores.items()},
         })
         return scores
