@@ -25,8 +25,11 @@ seed 7 (the other human blocking the path) +0.2 / +2.0 / +4.9 %, 100 % (+3.3 / +
 reversing in a 37 m/s^2 braking step, the first after a braking one: the model's Coulomb
 friction differs from the simulator's there), marked xfail. Asserted on every case: at
 least 99 % of the binding steps within 5 %, none above 10 %; and 5 % at every step except
-on seed 3. The margin left (4.9 % on seed 7) is the joint velocity noise (0.5 % of the
-speed bound, one standard deviation) and the friction model's residual error: it is small.
+on seed 3. Over suite seeds 0 to 45 (46 approaches; 26 to 45 run only on the final code) 43
+hold 5 % at every step, seed 21 exceeds it by up to 5.6 % (two steps) and seed 37 by 5.3 %
+(one): phri_envs.control.energy_qp, "Held step". The margin left (4.9 % on seed 7) is the
+joint velocity noise (0.5 % of the speed bound, one standard deviation) and the friction
+model's residual error: it is small.
 
 The ground truth's own kinetic energy (``info["kinetic_energy_j"]``, at the tool point
 nearest the nearest human point) is not the quantity bounded here: when the nearest human

@@ -300,9 +300,13 @@ def test_the_held_step_prediction_matches_mujoco() -> None:
                 continue
             v, inv_m = held_step_mujoco(s, r.tau_nm)
             e_mujoco = 0.5 * v * v / inv_m
+            # The held step's prediction at the returned torque meets (15) up to the
+            # linearisation's tolerance (EnergyQPParams.hold_tolerance, on the speed).
+            slack = (1.0 + controller().params.hold_tolerance) ** 2 if hold else 1.0
+            assert r.kinetic_energy_next_j <= slack * r.kinetic_energy_bound_j + 1e-9
             if "kinetic_energy_approach" in r.active_constraints:
                 assert r.kinetic_energy_next_j == pytest.approx(r.kinetic_energy_bound_j,
-                                                                rel=1e-6)
+                                                                rel=slack - 1.0 + 1e-6)
             # Relative error of the speed (energy ~ speed^2), where the energy matters.
             if e_mujoco > 0.2 * r.kinetic_energy_limit_j:
                 errors[hold].append(abs(math.sqrt(e_mujoco / r.kinetic_energy_next_j) - 1))
@@ -390,7 +394,8 @@ def test_no_human_and_no_energy_constraints_drop_eq_15() -> None:
     names = free.active_constraints + off.active_constraints
     assert not any(name.startswith("kinetic") for name in names)
     assert math.isfinite(off.kinetic_energy_next_j)  # still reported
-    assert with_human.kinetic_energy_next_j <= with_human.kinetic_energy_bound_j + TOL
+    slack = (1.0 + controller().params.hold_tolerance) ** 2  # the held step's (15)
+    assert with_human.kinetic_energy_next_j <= slack * with_human.kinetic_energy_bound_j + TOL
 
 
 def test_potential_energy_bounds_the_push_toward_the_target_in_contact() -> None:
@@ -643,7 +648,9 @@ def test_bad_sensing_and_params_name_the_argument() -> None:
         controller().solve(np.zeros(7), np.zeros(7), np.zeros(3), np.zeros(3), np.zeros(3),
                            human=0.5)  # type: ignore[arg-type]
     for field, value in [("e_c_safe_j", 0.0), ("k_j_per_m", -1.0), ("d_max_m", 0.2),
-                         ("delta_t_s", float("nan")), ("eps", 0.0), ("e_p_safe_j", -1.0)]:
+                         ("delta_t_s", float("nan")), ("eps", 0.0), ("e_p_safe_j", -1.0),
+                         ("hold_steps", 0), ("hold_iterations", 1.5), ("hold_tolerance", -0.1),
+                         ("hold_friction_smoothing_rad_s", float("inf"))]:
         with pytest.raises(ValueError, match=field):
             EnergyQPParams(**{field: value})  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="task_frame"):

@@ -70,29 +70,34 @@ Kinetic energy (15)
 Held step (``predict_hold``, default)
     The torque is held for delta_t = 15 ms (15 physics steps at 1 kHz) while the robot moves
     on; what (15) must bound is 1/2 m_eq(q_{k+1}) (J_C(q_{k+1}) q_dot_{k+1})^2 at the end of
-    that. Measured on the "paper" scenario (EnergyShield, oracle, seed 0; diagnostics in
-    the project notes, ``notes/diag/energy``), the first-order prediction above missed
-    the simulated v_C at k+1 by up to 4.8 % of the speed bound, in four parts of
-    comparable size: the joints' Coulomb friction (lwr4.xml's ``frictionloss``, not in b:
-    up to 2.5 %), the second-order terms of the held step (velocity-product and gravity
-    terms changing with q and q_dot over 15 ms: up to 2.1 %), the noise of the measured
-    joint velocities (up to 1.5 %), and m_eq changing with q over the step (up to 2.9 % of
-    the energy). Hence, after the first solve, at its torque tau_0: ``hold_steps``
-    midpoint steps of the model's forward dynamics (Pinocchio's ABA, the same rigid-body
-    model, with its viscous damping and, ``hold_coulomb_friction``, its Coulomb friction
-    F ramped linearly to zero below ``hold_friction_smoothing_rad_s``) give q_{k+1},
-    q_dot_{k+1}, hence v_hold = J_C(q_{k+1}) q_dot_{k+1} of the same body point C along the
-    same n and 1/m_eq at q_{k+1}. Linearised around tau_0 with the sensitivity
+    that. Measured on the "paper" scenario (EnergyShield, oracle, seed 0), the first-order
+    prediction above missed the simulated v_C at k+1 by up to 4.8 % of the speed bound, in
+    four parts of comparable size: the joints' Coulomb friction (lwr4.xml's
+    ``frictionloss``, not in b: up to 2.5 %), the second-order terms of the held step
+    (velocity-product and gravity terms changing with q and q_dot over 15 ms: up to 2.1 %),
+    the noise of the measured joint velocities (up to 1.5 %), and m_eq changing with q over
+    the step (up to 2.9 % of the energy). Hence, after the first solve, at its torque tau_0:
+    ``hold_steps`` midpoint steps of the model's forward dynamics (Pinocchio's ABA, the same
+    rigid-body model, with its viscous damping and, ``hold_coulomb_friction``, its Coulomb
+    friction F ramped linearly to zero below ``hold_friction_smoothing_rad_s``) give
+    q_{k+1}, q_dot_{k+1}, hence v_hold = J_C(q_{k+1}) q_dot_{k+1} of the same body point C
+    along the same n and 1/m_eq at q_{k+1}. Linearised around tau_0 with the sensitivity
     delta_t J_C M^-1 of the first-order rows, v_{k+1} = v_hold + delta_t J_C (q_ddot -
-    q_ddot_0): the rows of (15) get the new right-hand side (and v_max the m_eq of
-    q_{k+1}), and the QP is solved again when they were active at q_ddot_0 or are broken
-    there (otherwise q_ddot_0 remains the optimum: a sequential linearisation, one
-    step). Against MuJoCo's 15 steps on random states (tests/test_energy_qp.py) the
-    speed's error is 0.11 % median and 1.1 % at worst, against 0.8 % and 9.2 % first
-    order. In closed loop (tests/test_energy_closed_loop.py: EnergyShield around the
-    paper policy, oracle, the simulated energy at k+1 against the bound, contact and
-    end-stop steps excluded; figures over the steps where the bound binds: median / 90th
-    percentile / worst excess, share within 5 %):
+    q_ddot_0): the rows of (15) get the new right-hand side (and v_max the m_eq of q_{k+1}),
+    and the QP is solved again when they were active at q_ddot_0 or are broken there
+    (otherwise q_ddot_0 remains the optimum: a sequential linearisation). When that solve
+    moved the torque far (a step braking by tenths of a m/s), the linearisation around tau_0
+    can be off at the new solution by a few per cent of the speed: the held step is
+    integrated again there and, if it breaks (15) by more than ``hold_tolerance`` (0.5 % of
+    the speed bound, the velocity noise's standard deviation at E_c_safe), solved once more
+    (``hold_iterations`` = 2 linearisations at most). On suite seeds 15, 21 and 22 this
+    brought the worst step from +5.8, +6.4 and +5.7 % to +2.2, +5.6 and +4.2 %. Against
+    MuJoCo's 15 steps on random states (tests/test_energy_qp.py) the speed's error is 0.11 %
+    median and 1.1 % at worst, against 0.8 % and 9.2 % first order. In closed loop
+    (tests/test_energy_closed_loop.py: EnergyShield around the paper policy, oracle, the
+    simulated energy at k+1 against the bound, contact and end-stop steps excluded; figures
+    over the steps where the bound binds: median / 90th percentile / worst excess, share
+    within 5 %):
 
     =========================  ===============================  ===============================
     case                       first-order (predict_hold=False) held step (default)
@@ -107,21 +112,33 @@ Held step (``predict_hold``, default)
     =========================  ===============================  ===============================
 
     Seeds 0 and 2 were used while developing this (with "paper"); 3, 5, 7 and 9 were run
-    only after. What remains: the velocity noise (a 0.5 % standard deviation of the speed
-    bound at E_c_safe), and the friction model's difference from the simulator's soft
-    friction when joints reverse within a step (the one step of seed 3 at +7.3 %: a 37
-    m/s^2 deceleration, the first step after a braking one; its prediction from the
-    noise-free state misses by as much). A joint hitting its end stop within the step (the
-    simulator's joint-limit constraint pushes it back, which no model here knows) exceeded
-    the bound by up to 27 % (seeds 3 and 9): those steps are excluded like contacts.
-    Cost: four ABA passes, a Jacobian and M^-1 at q_{k+1}, and the second solve when (15)
-    binds; the controller cycle's CPU time rose by a factor of 1.5 on the random states of
-    ``phri_envs.bench.qp_perf`` (the two variants interleaved, best of 5 per state; on a
-    machine shared with a training, where absolute figures were 2 to 4 times the quiet
-    machine's 118 us). A one-step disturbance observer (the error of the previous
-    step's prediction added to this one's) was considered: it would cancel the slow part
-    (friction) on a real robot too, but doubles the velocity noise's variance and lags
-    the transients where the excess is largest; the model's own friction was used instead.
+    only after, 10 to 25 after the first version (15, 21 and 22 led to the second
+    linearisation), 26 to 45 only on the final code. Over suite seeds 0 to 45 (46
+    approaches, final code) 43 hold 5 % at every checked step; the three that do not: seed
+    3, one step at +7.3 %; seed 21, two steps at up to +5.6 %; seed 37, one step at +5.3 %.
+    What remains: the velocity noise (a 0.5 % standard deviation of the speed bound at
+    E_c_safe), and the simulator's friction, which is a soft constraint (MuJoCo's
+    ``frictionloss``) opposing q_dot + tau_f q_ddot, tau_f ~ 10 ms with its default
+    ``solref``, rather than q_dot: the two differ when a joint decelerates through zero
+    within the step. The step of seed 3 at +7.3 % is such a step (a 37 m/s^2 deceleration,
+    the first step after a braking one, with three joints decelerating to or through zero),
+    and so are the two of seed 21: from the simulator's own (noise-free) state the
+    prediction misses them by as much, and by 0.2 to 0.5 % with that soft law in the
+    integration (a diagnostic, not adopted: it models the simulator's constraint solver, not
+    a robot; on "paper" it brings the 99th percentile error of a prediction from the
+    simulator's state from 2.0 % to 0.3 % of the energy). Seed 37 was not examined. A joint
+    hitting its end stop within the step (the simulator's joint-limit constraint pushes it
+    back, which no model here knows) exceeded the bound by up to 27 % (seeds 3 and 9): those
+    steps are excluded like contacts. Cost: four ABA passes, a Jacobian and M^-1 at q_{k+1},
+    the second solve when (15) binds and rarely a third pass; the controller cycle's CPU
+    time rose by a factor of 1.5 to 1.6 on the random states of ``phri_envs.bench.qp_perf``
+    (the two variants interleaved, best of 5 per state; on a machine shared with a training,
+    where absolute figures were 2 to 4 times the quiet machine's 118 us). A one-step
+    disturbance observer (the error of the previous step's prediction added to this one's)
+    was considered, not built: it would cancel a slow model error (friction) on a real robot
+    too, but its raw estimate carries the velocity noise of two readings and comes one step
+    late for the transients where the excess is largest; the model's own friction and the
+    integration address the measured terms directly.
 
 The point C of eqs. (2), (7)
     The paper's C is "the closest point [of] the robot segment" to the obstacle, and the
@@ -314,6 +331,13 @@ class EnergyQPParams:
             by up to 10 %.
         hold_steps: midpoint (RK2) steps over delta_t in that integration; 2: a joint
             whose velocity reverses within the step gets its friction's sign change.
+        hold_iterations: linearisations of the held step at most (each after a solve):
+            the first at the first solve's torque; another one, at the new solution,
+            when that solve moved the torque so far that the held step breaks (15) there
+            by more than ``hold_tolerance`` (module docstring). 1: one re-solve at most.
+        hold_tolerance: excess of the held step's speed over the bound of (15), as a
+            fraction of that bound, below which the linearisation is accepted (later
+            iterations); 0.005, the velocity noise at E_c_safe (module docstring).
         hold_coulomb_friction: include the model's Coulomb friction (the MJCF
             ``frictionloss``, Pinocchio's ``model.friction``) in that integration: it is
             the largest term of the prediction's error (module docstring).
@@ -386,6 +410,8 @@ class EnergyQPParams:
     limit_at_next_distance: bool = True
     predict_hold: bool = True
     hold_steps: int = 2
+    hold_iterations: int = 2
+    hold_tolerance: float = 0.005
     hold_coulomb_friction: bool = True
     hold_friction_smoothing_rad_s: float = 0.01
     shield_metric: str = "kinetic"
@@ -420,7 +446,7 @@ class EnergyQPParams:
         non_negative = ("k_j_per_m", "d_safe_m", "task_kp_per_s2", "task_kd_per_s",
                         "posture_weight", "posture_damping_m", "posture_kp_per_s2",
                         "posture_kd_per_s", "energy_segment_radius_m",
-                        "hold_friction_smoothing_rad_s")
+                        "hold_friction_smoothing_rad_s", "hold_tolerance")
         for name in non_negative:
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
@@ -428,6 +454,10 @@ class EnergyQPParams:
         if isinstance(self.hold_steps, bool) or not isinstance(self.hold_steps, int) or \
                 self.hold_steps < 1:
             raise ValueError(f"hold_steps: must be an integer >= 1, got {self.hold_steps!r}")
+        if isinstance(self.hold_iterations, bool) or not isinstance(self.hold_iterations, int) \
+                or self.hold_iterations < 1:
+            raise ValueError(f"hold_iterations: must be an integer >= 1, got "
+                             f"{self.hold_iterations!r}")
         if self.d_max_m <= self.d_safe_m:
             raise ValueError(f"d_max_m: must exceed d_safe_m ({self.d_safe_m}), got "
                              f"{self.d_max_m}")
@@ -531,7 +561,9 @@ class EnergyQPResult:
             "torque_min[j]", "torque_max[j]" (j from 0), "kinetic_energy_approach",
             "kinetic_energy_recede", "potential_energy_x|y|z".
         kinetic_energy_j: eq. (7) at the current state (J); NaN without a human.
-        kinetic_energy_next_j: eq. (15) at k+1 under this command (J); NaN without a human.
+        kinetic_energy_next_j: eq. (15) at k+1 under this command (J), as the QP predicts
+            it (with ``predict_hold``: the held step's at this command, m_eq at q_{k+1},
+            within (1 + hold_tolerance)^2 of the bound); NaN without a human.
         kinetic_energy_limit_j: eqs. (9)-(10) at the sensed distance (J); NaN without a
             human (without the energy constraints: the value it would have).
         kinetic_energy_bound_j: the bound (15) imposed on kinetic_energy_next_j (J): the
@@ -723,6 +755,12 @@ class EnergyQP:
         self.damping = (np.array(robot_model.model.damping, dtype=float)
                         if p.model_joint_damping else np.zeros(n))
         self._friction_nm = np.array(robot_model.model.friction, dtype=float)
+        # Coulomb friction of the held step: F clip(q_dot / eps, -1, 1) = clip(slope q_dot,
+        # -F, F), slope F / eps; 0: F sign(q_dot); None: no friction.
+        self._hold_friction_slope: FloatArray | float | None = None
+        if p.hold_coulomb_friction:
+            eps = p.hold_friction_smoothing_rad_s
+            self._hold_friction_slope = self._friction_nm / eps if eps > 0 else 0.0
         options = p.solver_options
         self.solver_options: dict[str, Any] = dict(
             DEFAULT_SOLVER_OPTIONS.get(p.solver, {}) if options is None else options
@@ -962,27 +1000,35 @@ class EnergyQP:
         m_eq_next = m_eq
         if q_ddot is not None and p.predict_hold and kinetic_row >= 0 and J_c is not None:
             # Held step (module docstring): v_{k+1} and 1/m_eq at k+1 integrated at the
-            # first solution's torque, linear in q_ddot around it; solve again if (15)
-            # binds or breaks there.
+            # solution's torque, (15) linearised around it; solve again if (15) binds or
+            # breaks there (first pass) or breaks by more than hold_tolerance (later ones).
+            row = 2 * n + kinetic_row
+            rows = (row, row + 1) if p.bound_receding else (row,)
             t_hold = time.perf_counter()
-            v_hold, inv_m_next = self._hold(q, q_dot, M @ q_ddot + b, direction, point_c)
-            t_solve += time.perf_counter() - t_hold  # the integration is not the solve
-            if inv_m_next > 1e-12:
+            for iteration in range(p.hold_iterations):
+                v_hold, inv_m_next = self._hold(q, q_dot, M @ q_ddot + b, direction, point_c)
+                if inv_m_next <= 1e-12:
+                    break
                 m_eq_next = 1.0 / inv_m_next
-                v_free = v_hold - p.delta_t_s * float(J_c @ q_ddot)
+                dv = p.delta_t_s * float(J_c @ q_ddot)
+                v_free = v_hold - dv
                 v_max = math.sqrt(2.0 * e_bound * inv_m_next)
-                row = 2 * n + kinetic_row
                 d[row] = scale * (v_max - v_free)
-                # delta_t J_c q_ddot of the first solution, in the unit rows' scale.
-                lhs = float(C[row] @ q_ddot)
-                ok = lhs <= d[row]
-                rows = (row,)
                 if p.bound_receding:
                     d[row + 1] = scale * (v_max + v_free)
-                    ok = ok and -lhs <= d[row + 1]
-                    rows = (row, row + 1)
-                if not ok or any(i in rows for i in active_rows.tolist()):
-                    status, q_ddot, active_rows = self._solve_qp(P, c, C, d, m_g, lb, ub)
+                excess = abs(v_hold) - v_max  # (m/s) at this solution, exact in the model
+                if iteration == 0:
+                    again = excess > 0.0 or any(i in rows for i in active_rows.tolist())
+                else:
+                    again = excess > p.hold_tolerance * v_max
+                if not again:
+                    break
+                t_hold_solve = time.perf_counter()
+                status, q_ddot, active_rows = self._solve_qp(P, c, C, d, m_g, lb, ub)
+                t_hold -= time.perf_counter() - t_hold_solve  # the solve is the solve's
+                if q_ddot is None:
+                    break
+            t_solve += time.perf_counter() - t_hold  # the integration is not the solve
         if q_ddot is not None:
             active = self._active_names(active_rows, extra_names, lb_pos >= lb_vel,
                                         ub_pos <= ub_vel)
@@ -1120,11 +1166,12 @@ class EnergyQP:
         p = self.params
         m, d = self._pin_model, self._drift_data
         placement = self._energy_terms[0]
-        local = (np.zeros(3) if point is None
+        local = (None if point is None
                  else placement.rotation.T @ (point - placement.translation))
-        h = p.delta_t_s / p.hold_steps
+        steps = p.hold_steps
+        h = p.delta_t_s / steps
         q_i, v_i = q, q_dot
-        for _ in range(p.hold_steps):
+        for _ in range(steps):
             a_1 = pin.aba(m, d, q_i, v_i, tau - self._passive_torques(v_i))
             q_mid = self._advance(q_i, v_i, 0.5 * h)
             v_mid = v_i + (0.5 * h) * a_1
@@ -1134,21 +1181,27 @@ class EnergyQP:
         pin.computeJointJacobians(m, d, q_i)  # and the joint placements at q_i
         placement = pin.updateFramePlacement(m, d, self._energy_fid)
         J6 = pin.getFrameJacobian(m, d, self._energy_fid, _LWA)
-        r = placement.rotation @ local
-        J_c = n @ (J6[:3] - _skew(r) @ J6[3:])
-        Minv = np.array(pin.computeMinverse(m, d, q_i))  # upper triangle only
-        Minv[self._lower] = Minv.T[self._lower]
-        return float(J_c @ v_i), float(J_c @ Minv @ J_c)
+        if local is None:
+            J_c = n @ J6[:3]
+        else:  # n^T (J_v - [r]x J_w) = n^T J_v - (r x n)^T J_w... with r at q_i
+            (rx, ry, rz), (nx, ny, nz) = (placement.rotation @ local).tolist(), n.tolist()
+            J_c = np.array((nx, ny, nz, ry * nz - rz * ny, rz * nx - rx * nz,
+                            rx * ny - ry * nx)) @ J6
+        Minv = pin.computeMinverse(m, d, q_i)  # upper triangle only: x^T (U + U^T - D) x
+        x = np.triu(Minv) @ J_c
+        inv_m = 2.0 * float(J_c @ x) - float((Minv.diagonal() * J_c) @ J_c)
+        return float(J_c @ v_i), inv_m
 
     def _passive_torques(self, q_dot: FloatArray) -> FloatArray:
         """Viscous damping and (``hold_coulomb_friction``) smoothed Coulomb friction torques
         opposing q_dot in the held step's integration (N m, as resisting torques)."""
         out = self.damping * q_dot
-        if self.params.hold_coulomb_friction:
-            eps = self.params.hold_friction_smoothing_rad_s
-            ramp = np.sign(q_dot) if eps == 0 else np.fmin(np.fmax(q_dot / eps, -1.0), 1.0)
-            out += self._friction_nm * ramp
-        return out
+        slope = self._hold_friction_slope
+        if slope is None:
+            return out
+        if isinstance(slope, float):  # no smoothing
+            return out + self._friction_nm * np.sign(q_dot)
+        return out + np.fmin(np.fmax(slope * q_dot, -self._friction_nm), self._friction_nm)
 
     def _advance(self, q: FloatArray, q_dot: FloatArray, dt: float) -> FloatArray:
         """q integrated at q_dot over dt (revolute joints: q + q_dot dt)."""
