@@ -313,7 +313,8 @@ def explanations(result: dict[str, Any]) -> list[str]:
                 f"(7) at the tool point nearest the nearest human point, against the limit "
                 f"at the sensed distance. The large excesses are the steps where the nearest "
                 f"human point jumps (the tool moving fast past the hand toward the forearm); "
-                f"the bound the QP imposes holds within a few per cent "
+                f"the bound the QP imposes, at the point and direction it used, holds within "
+                f"5 % at every checked step with the oracle distance "
                 f"(tests/test_energy_closed_loop.py).")
     if result["sensing"] == "depth":
         notes.append(
