@@ -132,13 +132,15 @@ Held step (``predict_hold``, default)
     steps are excluded like contacts. Cost: four ABA passes, a Jacobian and M^-1 at q_{k+1},
     the second solve when (15) binds and rarely a third pass; the controller cycle's CPU
     time rose by a factor of 1.5 to 1.6 on the random states of ``phri_envs.bench.qp_perf``
-    (the two variants interleaved, best of 5 per state; on a machine shared with a training,
-    where absolute figures were 2 to 4 times the quiet machine's 118 us). A one-step
-    disturbance observer (the error of the previous step's prediction added to this one's)
-    was considered, not built: it would cancel a slow model error (friction) on a real robot
-    too, but its raw estimate carries the velocity noise of two readings and comes one step
-    late for the transients where the excess is largest; the model's own friction and the
-    integration address the measured terms directly.
+    (the two variants interleaved, best of 5 per state; the benchmark's own table, variants
+    one after the other, gave 1.2 to 1.9) and by 1.65 inside EnergyShield on the "paper"
+    scenario (median of every step), all on a machine shared with a training, where absolute
+    figures were 2 to 4 times the quiet machine's 118 us. A one-step disturbance observer
+    (the error of the previous step's prediction added to this one's) was considered, not
+    built: it would cancel a slow model error (friction) on a real robot too, but its raw
+    estimate carries the velocity noise of two readings and comes one step late for the
+    transients where the excess is largest; the model's own friction and the integration
+    address the measured terms directly.
 
 The point C of eqs. (2), (7)
     The paper's C is "the closest point [of] the robot segment" to the obstacle, and the
