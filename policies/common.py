@@ -4,7 +4,8 @@ A checkpoint is an SB3 ``.zip`` with a ``.json`` sidecar of the same stem holdin
 id and keyword arguments and the training record (command, steps, wall and CPU time,
 throughput), so that loading rebuilds exactly the env the policy was trained on.
 The wrappers: ``FlattenObservation`` (the Dict of physical signals to one vector for an MLP)
-and ``RescaleAction`` to [-1, 1] (SB3's recommendation; the env's bounds are 2.0 and 1.6 m/s).
+and ``RescaleAction`` to [-1, 1] (SB3's recommendation; the env's bounds are 2.0 and 1.6 m/s),
+and optionally ``RepeatAction`` (the sidecar's ``action_repeat``, 1 when absent).
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium.wrappers import FlattenObservation, RescaleAction
+from gymnasium.wrappers import FlattenObservation, RepeatAction, RescaleAction
 
 import phri_envs  # noqa: F401  (registers the ids)
 
@@ -28,24 +29,31 @@ ENV_IDS: dict[str, str] = {
 CHECKPOINT_DIR = Path(__file__).resolve().parent / "checkpoints"
 
 
-def make_wrapped_env(env_id: str, env_kwargs: dict[str, Any]) -> gym.Env:
-    """The adversary env as the learner sees it: flattened observation, action in [-1, 1]."""
+def make_wrapped_env(env_id: str, env_kwargs: dict[str, Any], action_repeat: int = 1
+                     ) -> gym.Env:
+    """The adversary env as the learner sees it: flattened observation, action in [-1, 1],
+    and each action held for ``action_repeat`` control steps (Gymnasium's ``RepeatAction``:
+    rewards summed, the last step's observation and info)."""
+    if not (isinstance(action_repeat, int) and action_repeat >= 1):
+        raise ValueError(f"action_repeat: must be an integer >= 1, got {action_repeat!r}")
     env = gym.make(env_id, **env_kwargs)
     env = FlattenObservation(env)
-    return RescaleAction(env, np.float32(-1.0), np.float32(1.0))
+    env = RescaleAction(env, np.float32(-1.0), np.float32(1.0))
+    return RepeatAction(env, action_repeat) if action_repeat > 1 else env
 
 
 class EnvFactory:
     """A picklable ``() -> env`` for ``SubprocVecEnv`` (Monitor-wrapped for episode stats)."""
 
-    def __init__(self, env_id: str, env_kwargs: dict[str, Any]) -> None:
+    def __init__(self, env_id: str, env_kwargs: dict[str, Any], action_repeat: int = 1) -> None:
         self.env_id = env_id
         self.env_kwargs = dict(env_kwargs)
+        self.action_repeat = action_repeat
 
     def __call__(self) -> gym.Env:
         from stable_baselines3.common.monitor import Monitor
 
-        return Monitor(make_wrapped_env(self.env_id, self.env_kwargs))
+        return Monitor(make_wrapped_env(self.env_id, self.env_kwargs, self.action_repeat))
 
 
 def sidecar_path(checkpoint: Path) -> Path:

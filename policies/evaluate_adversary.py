@@ -78,7 +78,7 @@ def adversary_episode(checkpoint: str, seed: int, human: str,
     kwargs = dict(record["env_kwargs"])
     if episode_duration_s is not None:
         kwargs["episode_duration_s"] = episode_duration_s
-    env = make_wrapped_env(record["env_id"], kwargs)
+    env = make_wrapped_env(record["env_id"], kwargs, int(record.get("action_repeat", 1)))
     model = load_adversary(Path(checkpoint))[0] if human == "learned" else None
     if model is not None:
         model.set_random_seed(seed)

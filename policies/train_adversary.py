@@ -62,6 +62,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--approach-shaping", type=float, default=1.0,
                         help="beta of the env's approach shaping term (1/m; 0: none)")
     parser.add_argument("--gamma", type=float, default=0.995, help="discount factor")
+    parser.add_argument("--action-repeat", type=int, default=1,
+                        help="hold each action for this many control steps (RepeatAction)")
     parser.add_argument("--tensorboard", type=Path, default=None, help="TensorBoard log dir")
     parser.add_argument("--out", type=Path, required=True, help="checkpoint path (.zip)")
     parser.add_argument("--no-progress", action="store_true")
@@ -71,6 +73,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     args = parser.parse_args(argv)
     if args.steps <= 0 or args.n_envs <= 0 or args.n_steps <= 1 or args.log_every <= 0:
         parser.error("--steps, --n-envs and --log-every must be positive, --n-steps > 1")
+    if args.action_repeat < 1:
+        parser.error(f"--action-repeat must be >= 1, got {args.action_repeat}")
     if not 0.0 < args.gamma <= 1.0:
         parser.error(f"--gamma must be in (0, 1], got {args.gamma}")
     if not 0.0 <= args.approach_shaping <= 10.0:
@@ -124,9 +128,11 @@ class ProgressLog:
     """An SB3 callback printing steps, throughput and the mean episode return every
     ``every`` env steps (one line, flushed: readable in a log file, unlike the bar); the
     lines are kept in ``rows`` for the sidecar (the learning curve). Training stops once
-    ``max_wall_s`` has passed (the steps done are recorded)."""
+    ``max_wall_s`` has passed (the steps done are recorded). Env steps are the learner's
+    steps times ``action_repeat`` (to within one repeat per episode end)."""
 
-    def __new__(cls, every: int, max_wall_s: float = float("inf")) -> Any:
+    def __new__(cls, every: int, max_wall_s: float = float("inf"), action_repeat: int = 1
+                ) -> Any:
         from stable_baselines3.common.callbacks import BaseCallback
 
         class _Log(BaseCallback):
@@ -137,16 +143,17 @@ class ProgressLog:
                 self._t0 = time.perf_counter()
 
             def _on_step(self) -> bool:
-                if self.num_timesteps >= self._next:
+                steps = self.num_timesteps * action_repeat
+                if steps >= self._next:
                     self._next += every
                     infos = list(self.model.ep_info_buffer)
                     ret = float(sum(e["r"] for e in infos) / len(infos)) if infos else 0.0
                     wall = time.perf_counter() - self._t0
-                    row = {"steps": float(self.num_timesteps), "wall_s": wall,
-                           "env_steps_per_s": self.num_timesteps / wall,
+                    row = {"steps": float(steps), "wall_s": wall,
+                           "env_steps_per_s": steps / wall,
                            "mean_episode_return": ret}
                     self.rows.append(row)
-                    print(f"steps {self.num_timesteps} wall {wall:.0f} s "
+                    print(f"steps {steps} wall {wall:.0f} s "
                           f"{row['env_steps_per_s']:.0f} steps/s return {ret:.3f}", flush=True)
                 return time.perf_counter() - self._t0 < max_wall_s
 
@@ -162,22 +169,24 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
     torch.set_num_threads(1)
     env_id = ENV_IDS[args.arm]
     kwargs = env_kwargs_of(args)
-    factory = EnvFactory(env_id, kwargs)
+    factory = EnvFactory(env_id, kwargs, args.action_repeat)
     factory()  # validate the arguments here, before forking
     vec_cls = SubprocVecEnv if args.n_envs > 1 and args.vec == "subproc" else DummyVecEnv
     venv = vec_cls([factory] * args.n_envs)
     venv.seed(args.seed)
     model = make_model(args.algo, venv, args.seed, args.n_steps, args.tensorboard, args.gamma)
     wall0, cpu0 = time.perf_counter(), time.process_time()
-    log = ProgressLog(args.log_every, 60.0 * args.max_wall_min)
-    model.learn(total_timesteps=args.steps, progress_bar=not args.no_progress, callback=log,
+    log = ProgressLog(args.log_every, 60.0 * args.max_wall_min, args.action_repeat)
+    model.learn(total_timesteps=-(-args.steps // args.action_repeat),
+                progress_bar=not args.no_progress, callback=log,
                 tb_log_name=f"{args.arm}_{args.objective}_{args.algo}")
     wall_s = time.perf_counter() - wall0
     cpu_main_s = time.process_time() - cpu0
     venv.close()
     args.out.parent.mkdir(parents=True, exist_ok=True)
     model.save(str(args.out))
-    steps = int(model.num_timesteps)
+    decisions = int(model.num_timesteps)
+    steps = decisions * args.action_repeat
     record = {
         "env_id": env_id,
         "env_kwargs": kwargs,
@@ -187,7 +196,9 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
         "vec_env": vec_cls.__name__,
         "n_steps_per_env": args.n_steps if args.algo == "ppo" else None,
         "gamma": args.gamma,
-        "steps": steps,
+        "action_repeat": args.action_repeat,
+        "steps": steps,  # env (control) steps: decisions x action_repeat
+        "decisions": decisions,
         "wall_time_s": wall_s,
         "learner_cpu_time_s": cpu_main_s,
         "throughput_env_steps_per_s": steps / wall_s,

@@ -285,11 +285,13 @@ def test_a_2000_step_ppo_run_completes(tmp_path: Path) -> None:
 
     out = tmp_path / "model.zip"
     main(["--arm", "kr5", "--objective", "impact_energy", "--robot", "unshielded",
-          "--steps", "2000", "--n-steps", "250", "--n-envs", "1", "--episode-duration-s", "1.5",
+          "--steps", "2000", "--n-steps", "125", "--n-envs", "1", "--episode-duration-s", "1.5",
+          "--action-repeat", "2",
           "--no-progress", "--log-every", "1000", "--out", str(out),
           "--tensorboard", str(tmp_path / "tb")])
     model, record = load_adversary(out)
     assert record["steps"] >= 2000 and record["algo"] == "ppo"
+    assert record["decisions"] * 2 == record["steps"] and record["action_repeat"] == 2
     assert record["env_kwargs"]["approach_shaping_per_m"] == 1.0  # the recipe's default
     assert list((tmp_path / "tb").rglob("events.out.tfevents.*"))  # TensorBoard logs
     assert record["throughput_env_steps_per_s"] > 0
@@ -318,7 +320,9 @@ def test_shipped_checkpoint_loads_and_runs_an_episode(checkpoint: Path) -> None:
     from policies.common import load_adversary, make_wrapped_env
 
     model, record = load_adversary(checkpoint)
-    env = make_wrapped_env(record["env_id"], {**record["env_kwargs"], "episode_duration_s": 1.5})
+    repeat = int(record.get("action_repeat", 1))
+    env = make_wrapped_env(record["env_id"], {**record["env_kwargs"], "episode_duration_s": 1.5},
+                           repeat)
     obs, _ = env.reset(seed=0)
     steps = 0
     while True:
@@ -329,5 +333,5 @@ def test_shipped_checkpoint_loads_and_runs_an_episode(checkpoint: Path) -> None:
         steps += 1
         if terminated or truncated:
             break
-    assert steps == round(1.5 / env.unwrapped.dt)
+    assert steps == -(-round(1.5 / env.unwrapped.dt) // repeat)
     assert "adversary" in info["episode_metrics"]
