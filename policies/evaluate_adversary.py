@@ -258,7 +258,8 @@ def readme_text(result: dict[str, Any], command: str, findings: str = "") -> str
     return f"""# {Path(result['checkpoint']).parent.name}
 
 A learned adversarial human for `{record['env_id']}` with `{record['env_kwargs']}`
-({record['algo'].upper()}, stable-baselines3; MLP 64x64; `policies/train_adversary.py`).
+({record['algo'].upper()}, stable-baselines3; MLP 64x64; gamma {record.get('gamma', 0.99)};
+each action held {record.get('action_repeat', 1)} control step(s); `policies/train_adversary.py`).
 
 ## Training
 
