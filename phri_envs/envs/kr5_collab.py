@@ -79,7 +79,7 @@ it never ends by itself: wrap it in ``gymnasium.wrappers.TimeLimit``.
   without a change of spaces or rewards: ground truth names as intentional only a soft
   push's hand on the end effector (an elbow meeting the wrist during the reach is an
   accidental contact), hits are classed by where they landed; idle human segments sleep
-  (same motion, faster).
+  (same motion, faster); ``reset`` takes the option ``human_base_xy_m``.
 """
 
 from __future__ import annotations

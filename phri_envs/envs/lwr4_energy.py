@@ -76,7 +76,9 @@ With ``scenario=None`` wrap it in ``gymnasium.wrappers.TimeLimit``.
 ## Version History
 - v0: initial release. Later, without a change of spaces or rewards: the oracle distance is
   measured from the pipeline's end effector (the tool) rather than the tool and link 7, and
-  the info key ``sensed_human_point_m`` was added.
+  the info key ``sensed_human_point_m`` was added; ``reset`` takes the option
+  ``human_base_xy_m``; the EnergyShield's default prediction of (15) became the held-step
+  one (``EnergyQPParams.predict_hold``).
 """
 
 from __future__ import annotations
