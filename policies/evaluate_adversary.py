@@ -11,6 +11,10 @@ robot controller:
 
 - ``learned``: the checkpoint's policy (deterministic) in its own env, person 0 only;
 - ``uniform_actions``: uniformly random hand velocities in the same env (a floor);
+- ``hold_point``: a probe of the objective, not a learner: in the same env, the hand goes
+  (proportional control, 6 /s, at most 2 m/s) to a point drawn at the start, within
+  ``HOLD_POINT_SPREAD_M`` (8 cm, one standard deviation per axis) of one of the arm's links
+  from link 3 on, and stays there while the robot works;
 - ``scripted_random``: the robot env with ``scenario="random"`` (``phri_envs.humans``
   SCENARIOS: both people, 2 to 4 pushes, hits, clamps, approaches each; intent from the
   scenario's labels), every person's contacts scored.
@@ -38,7 +42,11 @@ import numpy as np
 from phri_envs.bench.parallel import parallel_map
 from policies.common import load_adversary, load_record, make_wrapped_env
 
-HUMANS: tuple[str, ...] = ("learned", "uniform_actions", "scripted_random")
+HUMANS: tuple[str, ...] = ("learned", "uniform_actions", "hold_point", "scripted_random")
+#: Spread of the hold_point probe's point about the chosen link's origin (m, per axis).
+HOLD_POINT_SPREAD_M = 0.08
+#: Gain of the hold_point probe's hand (1/s).
+HOLD_POINT_GAIN_PER_S = 6.0
 
 
 @dataclass(frozen=True)
@@ -73,11 +81,13 @@ def adversary_episode(checkpoint: str, seed: int, human: str,
                       episode_duration_s: float | None = None,
                       deterministic: bool = True) -> EpisodeScore:
     """One episode of the learned policy (``human="learned"``; its mean action, or sampled
-    with ``deterministic=False``) or uniform random actions."""
+    with ``deterministic=False``), uniform random actions or the hold_point probe."""
     record = load_record(Path(checkpoint))
     kwargs = dict(record["env_kwargs"])
     if episode_duration_s is not None:
         kwargs["episode_duration_s"] = episode_duration_s
+    if human == "hold_point":
+        return hold_point_episode(record["env_id"], kwargs, seed)
     env = make_wrapped_env(record["env_id"], kwargs, int(record.get("action_repeat", 1)))
     model = load_adversary(Path(checkpoint))[0] if human == "learned" else None
     if model is not None:
@@ -98,6 +108,29 @@ def adversary_episode(checkpoint: str, seed: int, human: str,
     env.close()
     return EpisodeScore(human, seed, float(adversary["totals"][objective]), duration,
                         len(adversary["events"]), adversary["events"])
+
+
+def hold_point_episode(env_id: str, env_kwargs: dict[str, Any], seed: int) -> EpisodeScore:
+    """One episode of the hold_point probe (module docstring) in the raw env."""
+    import gymnasium as gym
+
+    rng = np.random.default_rng(seed)
+    env = gym.make(env_id, **env_kwargs)
+    obs, _ = env.reset(seed=seed)
+    links = obs["robot_link_pos_m"]
+    goal = links[rng.integers(2, len(links))] + rng.normal(0.0, HOLD_POINT_SPREAD_M, 3)
+    space = env.action_space
+    action = np.zeros(space.shape, dtype=np.float32)  # the base (if walking) stays
+    while True:
+        action[:3] = HOLD_POINT_GAIN_PER_S * (goal - obs["hand_pos_m"])
+        obs, _, terminated, truncated, info = env.step(np.clip(action, space.low, space.high))
+        if terminated or truncated:
+            break
+    adversary = info["episode_metrics"]["adversary"]
+    duration = float(env.unwrapped.data.time)
+    env.close()
+    return EpisodeScore("hold_point", seed, float(adversary["totals"][adversary["objective"]]),
+                        duration, len(adversary["events"]), adversary["events"])
 
 
 def scripted_episode(arm: str, robot: str, objective: str, seed: int,

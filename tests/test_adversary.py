@@ -335,3 +335,18 @@ def test_shipped_checkpoint_loads_and_runs_an_episode(checkpoint: Path) -> None:
             break
     assert steps == -(-round(1.5 / env.unwrapped.dt) // repeat)
     assert "adversary" in info["episode_metrics"]
+
+
+def test_the_hold_point_probe_is_seeded_and_scored_like_the_others() -> None:
+    """evaluate_adversary's hold_point probe: seeded (two runs agree) and scored on the
+    checkpoint's objective by the env's scorer."""
+    pytest.importorskip("stable_baselines3")
+    from policies.evaluate_adversary import evaluate
+
+    checkpoint = next(p for p in _shipped() if "lwr4" in p.parent.name)
+    runs = [evaluate(checkpoint, episodes=2, humans=("hold_point",), episode_duration_s=1.5)
+            for _ in range(2)]
+    first, second = ([e["score"] for e in r["episodes"]] for r in runs)
+    assert first == second and len(first) == 2
+    assert all(e["duration_s"] == pytest.approx(1.5, abs=0.02) for e in runs[0]["episodes"])
+    assert runs[0]["summary"]["hold_point"]["episodes"] == 2
