@@ -166,6 +166,7 @@ from phri_envs.humans.behaviours import (
     WALK_SPEED_MAX_M_S,
 )
 from phri_envs.metrics import iso_ts15066
+from phri_envs.metrics.distance import NearestDistance
 from phri_envs.metrics.safety_info import SafetyMetrics
 from phri_envs.shields.detector_shield import DetectorShield
 from phri_envs.shields.energy_shield import EnergyShield
@@ -576,7 +577,10 @@ class HumanAdversaryEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
                 "time_fraction": spaces.Box(0.0, 1.0, (1,), dtype=np.float32),
             }
         )
-        self._robot_geoms = [int(g) for g in inner.world.robot_geom_ids]
+        self._hand_distance = NearestDistance(  # the hand alone as "the human"
+            self.model, inner.world.robot_geom_ids, [self.intent.hand_geom],
+            np.zeros(self.model.ngeom, dtype=np.int64),
+        )
         self._hand_distance_m = APPROACH_DISTANCE_CAP_M
         self._vel6 = np.zeros(6)
         self._onset_speed_m_s: dict[int, float] = {}
@@ -681,12 +685,7 @@ class HumanAdversaryEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         """Distance from the agent's hand collision geom to the robot's nearest collision
         geom (m, ground truth; 0 in contact), capped at ``APPROACH_DISTANCE_CAP_M``."""
         cap = APPROACH_DISTANCE_CAP_M
-        hand = self.intent.hand_geom
-        distance = min(
-            (mujoco.mj_geomDistance(self.model, self.data, hand, g, cap, None)
-             for g in self._robot_geoms),
-            default=cap,
-        )
+        distance = self._hand_distance.compute(self.model, self.data, cap).distance_m
         return min(max(float(distance), 0.0), cap)
 
     def _obs(self) -> dict[str, np.ndarray]:
