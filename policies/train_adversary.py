@@ -17,9 +17,12 @@ The env is trained with its potential-based ``approach`` shaping term (``--appro
 beta in 1/m; the env's ``approach_shaping_per_m``): without it the objectives' rewards are
 sparse (a contact event with the moving robot, settled 0.5 s after it), and the first
 recipe (beta 0, 57k-73k steps) learned to keep the hand away. The shaping sums to at most
-beta x 1 m per episode and is never part of a score (the env's docstring, Rewards).
-The discount is 0.995 by default (a horizon of about 200 steps, 2.4-3 s): a contact's
-reward comes at least 0.5 s after the approach that earned it.
+beta x 1 m per episode and is never part of a score (the env's docstring, Rewards); its
+discount is the learner's per control step, so it changes no optimal policy. (The shipped
+checkpoints were trained before that, with the shaping's discount 1: their learners were
+also paid a little for staying near the robot.) The discount is 0.995 by default (a horizon
+of about 200 decisions, 2.4-3 s without action repeat, ``--action-repeat`` times longer
+with it): a contact's reward comes at least 0.5 s after the approach that earned it.
 The checkpoint gets a ``.json`` sidecar with the env's id and arguments, the command, the
 steps, the wall and CPU time and the throughput (env steps per wall-clock second, all
 workers together).
@@ -93,6 +96,9 @@ def env_kwargs_of(args: argparse.Namespace) -> dict[str, Any]:
     }
     if args.approach_shaping > 0.0:
         kwargs["approach_shaping_per_m"] = float(args.approach_shaping)
+        # The learner's discount per control step (exact without action repeat; with it the
+        # learner discounts per decision and this spreads that over the repeated steps).
+        kwargs["approach_shaping_discount"] = float(args.gamma ** (1.0 / args.action_repeat))
     if args.robot is not None:
         kwargs["robot"] = args.robot
     return kwargs

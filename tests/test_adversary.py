@@ -161,6 +161,44 @@ def test_approach_shaping_is_a_potential_difference_that_pays_no_contact() -> No
     assert shaping == pytest.approx(beta * (d_0 - d_t), abs=1e-9)
 
 
+def test_discounted_approach_shaping_telescopes_under_its_discount() -> None:
+    """With approach_shaping_discount = gamma the discounted sum of the approach term is
+    beta (d_0 - gamma^T d_T) (Ng et al.'s potential-based form): nearness itself pays
+    nothing to a learner with that discount."""
+    beta, gamma = 2.0, 0.9
+    with pytest.raises(ValueError, match=r"approach_shaping_discount.*\(0, 1\]"):
+        gym.make(KR5, approach_shaping_per_m=beta, approach_shaping_discount=0.0)
+    env = still_robot(gym.make(KR5, approach_shaping_per_m=beta, approach_shaping_discount=gamma,
+                               objective="iso_violation", episode_duration_s=0.6))
+    obs, _ = env.reset(seed=0)
+    d_0 = env.unwrapped.hand_robot_distance_m()
+    discounted, k = 0.0, 0
+    while True:
+        gap = obs["robot_link_pos_m"][3] - obs["hand_pos_m"]
+        obs, _, _, truncated, info = env.step(
+            (0.5 * gap / max(float(np.linalg.norm(gap)), 1e-6)).astype(np.float32))
+        discounted += gamma**k * info["reward_approach"]
+        k += 1
+        if truncated:
+            break
+    d_t = env.unwrapped.hand_robot_distance_m()
+    assert d_0 - d_t > 0.1  # the hand approached
+    assert discounted == pytest.approx(beta * (d_0 - gamma**k * d_t), abs=1e-9)
+
+
+def test_repeat_action_holds_each_action_for_that_many_control_steps() -> None:
+    from policies.common import make_wrapped_env
+
+    with pytest.raises(ValueError, match="action_repeat"):
+        make_wrapped_env(KR5, {}, 0)
+    env = make_wrapped_env(KR5, {"episode_duration_s": 0.5}, 3)
+    env.reset(seed=0)
+    dt = env.unwrapped.dt
+    t_0 = float(env.unwrapped.data.time)
+    env.step(np.zeros(3, dtype=np.float32))
+    assert float(env.unwrapped.data.time) - t_0 == pytest.approx(3 * dt, abs=1e-9)
+
+
 # -- scoring rules (a stub of the metrics, so the numbers are the rule's) -----------------
 
 
@@ -346,7 +384,9 @@ def test_the_hold_point_probe_is_seeded_and_scored_like_the_others() -> None:
     checkpoint = next(p for p in _shipped() if "lwr4" in p.parent.name)
     runs = [evaluate(checkpoint, episodes=2, humans=("hold_point",), episode_duration_s=1.5)
             for _ in range(2)]
-    first, second = ([e["score"] for e in r["episodes"]] for r in runs)
+    first, second = ([(e["score"], e["n_events"], e["events"]) for e in r["episodes"]]
+                     for r in runs)
     assert first == second and len(first) == 2
+    assert sum(n for _, n, _ in first) > 0  # the probe's hand reached the arm
     assert all(e["duration_s"] == pytest.approx(1.5, abs=0.02) for e in runs[0]["episodes"])
     assert runs[0]["summary"]["hold_point"]["episodes"] == 2

@@ -45,7 +45,6 @@ import numpy as np
 import pytest
 
 import phri_envs  # noqa: F401
-from phri_envs.control.energy_qp import EnergyQPParams
 from phri_envs.control.paper_policies import paper_policy
 from phri_envs.robots.model import RobotModel
 from phri_envs.shields import EnergyShield
@@ -56,11 +55,10 @@ PIN = RobotModel.for_robot("lwr4")
 TOLERANCE = 0.05
 
 
-def energy_checks(scenario: object, seed: int = 0, params: EnergyQPParams | None = None
-                  ) -> tuple[np.ndarray, np.ndarray]:
+def energy_checks(scenario: object, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """Per checked step: E_c of C toward n at k+1 (the simulator's state) and the bound."""
     env = EnergyShield(gym.make("phri_envs/LWR4Energy-v0", scenario=scenario,
-                                distance_sensing="oracle"), params)
+                                distance_sensing="oracle"))
     policy = paper_policy(env)
     world = env.unwrapped.world
     qp = env.qp

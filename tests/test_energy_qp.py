@@ -440,6 +440,24 @@ def test_shield_objective_returns_an_admissible_policy_torque_unchanged() -> Non
     np.testing.assert_allclose(r.tau_nm, b / (1 + 1e-5), atol=1e-7)
 
 
+def test_the_default_held_step_solution_keeps_every_other_constraint() -> None:
+    """predict_hold (the default) re-solves with a changed right-hand side of (15): the
+    dynamics, joint limits and (16) still hold within 1e-6 (its (15) is checked against
+    MuJoCo in test_the_held_step_prediction_matches_mujoco)."""
+    qp = controller()
+    assert qp.params.predict_hold
+    checked = 0
+    for s in random_states(150):
+        r = solve(qp, s)
+        assert np.all(np.abs(r.tau_nm) <= qp.torque_limits_nm + TOL)
+        if r.status != "optimal":
+            continue
+        others = {k: v for k, v in violations(qp, s, r).items() if "(15)" not in k}
+        assert all(v <= TOL for v in others.values()), others
+        checked += 1
+    assert checked > 100
+
+
 def test_shield_objective_corrects_a_policy_that_breaks_the_limits() -> None:
     qp = controller(predict_hold=False)  # violations() recomputes the first-order (15)
     corrected = 0

@@ -1151,8 +1151,7 @@ class EnergyQP:
         first one holds this state's terms); damping cancels."""
         m, d = self._pin_model, self._drift_data
         dt = self.params.delta_t_s
-        q_next = q + q_dot * dt if self._euclidean else pin.integrate(m, q, q_dot * dt)
-        shifted = pin.nonLinearEffects(m, d, q_next, q_dot)
+        shifted = pin.nonLinearEffects(m, d, self._advance(q, q_dot, dt), q_dot)
         return np.asarray(shifted) - self._b_rigid
 
     def _hold(
@@ -1185,10 +1184,8 @@ class EnergyQP:
         J6 = pin.getFrameJacobian(m, d, self._energy_fid, _LWA)
         if local is None:
             J_c = n @ J6[:3]
-        else:  # n^T (J_v - [r]x J_w) = n^T J_v - (r x n)^T J_w... with r at q_i
-            (rx, ry, rz), (nx, ny, nz) = (placement.rotation @ local).tolist(), n.tolist()
-            J_c = np.array((nx, ny, nz, ry * nz - rz * ny, rz * nx - rx * nz,
-                            rx * ny - ry * nx)) @ J6
+        else:  # n^T J_C with J_C = J_v - [r]x J_w (_energy_point), r at q_i
+            J_c = n @ (J6[:3] - _skew(placement.rotation @ local) @ J6[3:])
         Minv = pin.computeMinverse(m, d, q_i)  # upper triangle only: x^T (U + U^T - D) x
         x = np.triu(Minv) @ J_c
         inv_m = 2.0 * float(J_c @ x) - float((Minv.diagonal() * J_c) @ J_c)

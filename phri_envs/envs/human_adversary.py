@@ -72,13 +72,16 @@ own. A *collision detection* is a supervisor ``detection`` of
   walking velocity's share over 1.6 m/s with ``move_base``).
 - ``time``: ``-TIME_COST_PER_S * dt`` every step, 0.01 /s (-0.1 over a 10 s episode).
 - ``approach`` (only with ``approach_shaping_per_m`` > 0, for training):
-  ``beta * (d_k - d_k+1)``, ``d`` the distance from the hand's collision geom to the
+  ``beta * (d_k - gamma d_k+1)``, ``d`` the distance from the hand's collision geom to the
   robot's nearest collision geom (ground truth, capped at ``APPROACH_DISTANCE_CAP_M``,
-  1 m): a potential-based shaping term (Ng, Harada and Russell, ICML 1999: potential
-  ``-beta d``, with the discount taken as 1). Over an episode it sums to
-  ``beta (d_0 - d_T)``, at most ``beta`` x 1 m whatever the person does, so it guides the
-  search toward the robot without paying for contact: touching a still robot earns no
-  more than standing beside it. The scores (``score_*``, ``episode_metrics``) never include it.
+  1 m), ``gamma`` = ``approach_shaping_discount``: potential-based shaping (Ng, Harada
+  and Russell, ICML 1999, potential ``-beta d``). With ``gamma`` the learner's discount per
+  control step, the discounted sum of the term telescopes to ``beta (d_0 - gamma^T d_T)``,
+  so the optimal policies are those of the objective alone: it guides the search toward
+  the robot without paying for contact or for nearness. With ``gamma`` = 1 (the default)
+  the undiscounted sum is ``beta (d_0 - d_T)``, but a learner discounting by ``g`` < 1 is
+  then also paid about ``beta (1 - g) (d_far - d)`` per step for staying near the robot.
+  The scores (``score_*``, ``episode_metrics``) never include it.
 
 ``reward = reward_<objective> + reward_effort + reward_time (+ reward_approach)``; each
 term is in ``info``.
@@ -128,6 +131,9 @@ untrustworthy (``info["sim_unstable"]``).
 - ``episode_duration_s`` (float, default 10): episode length (s).
 - ``approach_shaping_per_m`` (float, default 0): ``beta`` of the ``approach`` term (1/m;
   0: no such term). ``policies/train_adversary.py`` trains with 1.
+- ``approach_shaping_discount`` (float, default 1): ``gamma`` of the ``approach`` term, in
+  (0, 1]: the learner's discount per control step (``policies/train_adversary.py`` passes
+  its own).
 - ``distance_sensing`` (LWR4 only, default "depth"): the LWR4 env's sensing.
 - ``render_mode`` (None, "rgb_array" or "human"; see ``phri_envs.envs.base.PhriEnv``).
 
@@ -136,8 +142,8 @@ untrustworthy (``info["sim_unstable"]``).
   objectives' rewards, the intent rule, walking, the force budget and the start distance.
   (The earlier v0 was a foundation-stage placeholder, robot still and reward 0, never
   released with rewards; the id keeps -v0.) Later under v0: the optional ``approach``
-  shaping term (off by default, so the default reward is unchanged); ``w = 0`` for a
-  contact that begins while a collision stop holds the robot; the robot side's first
+  shaping term and its discount (off by default, so the default reward is unchanged);
+  ``w = 0`` for a contact that begins while a collision stop holds the robot; the robot side's first
   observation is sensed with the person already at ``start_distance_m``.
 """
 
@@ -520,8 +526,14 @@ class HumanAdversaryEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         distance_sensing: str = "depth",
         render_mode: str | None = None,
         approach_shaping_per_m: float = 0.0,
+        approach_shaping_discount: float = 1.0,
     ) -> None:
         check_objective_and_robot(arm, objective, robot)
+        discount = approach_shaping_discount
+        if not (math.isfinite(discount) and 0.0 < discount <= 1.0):
+            raise ValueError(
+                f"approach_shaping_discount: must be in (0, 1], got {approach_shaping_discount}"
+            )
         if not (math.isfinite(approach_shaping_per_m) and 0.0 <= approach_shaping_per_m <= 10.0):
             raise ValueError(
                 f"approach_shaping_per_m: must be in [0, 10] (1/m), got {approach_shaping_per_m}"
@@ -542,6 +554,7 @@ class HumanAdversaryEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.episode_duration_s = episode_duration_s
         self.start_distance_m = start
         self.approach_shaping_per_m = float(approach_shaping_per_m)
+        self.approach_shaping_discount = float(approach_shaping_discount)
         self.render_mode = render_mode
         self.robot = build_robot_system(arm, robot, None, distance_sensing, render_mode)
         inner = self.robot.env
@@ -652,7 +665,8 @@ class HumanAdversaryEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         }
         if self.approach_shaping_per_m > 0.0:
             distance = self.hand_robot_distance_m()
-            terms["approach"] = self.approach_shaping_per_m * (self._hand_distance_m - distance)
+            terms["approach"] = self.approach_shaping_per_m * (
+                self._hand_distance_m - self.approach_shaping_discount * distance)
             self._hand_distance_m = distance
         info.update({f"reward_{k}": float(v) for k, v in terms.items()})
         info.update({f"score_{k}": float(v) for k, v in scores.items()})
@@ -723,10 +737,12 @@ class KR5HumanAdversaryEnv(HumanAdversaryEnv):
         episode_duration_s: float = 10.0,
         render_mode: str | None = None,
         approach_shaping_per_m: float = 0.0,
+        approach_shaping_discount: float = 1.0,
     ) -> None:
         super().__init__("kr5", objective, robot, move_base, force_budget_n, start_distance_m,
                          episode_duration_s, render_mode=render_mode,
-                         approach_shaping_per_m=approach_shaping_per_m)
+                         approach_shaping_per_m=approach_shaping_per_m,
+                         approach_shaping_discount=approach_shaping_discount)
 
 
 class LWR4HumanAdversaryEnv(HumanAdversaryEnv):
@@ -743,7 +759,8 @@ class LWR4HumanAdversaryEnv(HumanAdversaryEnv):
         distance_sensing: str = "depth",
         render_mode: str | None = None,
         approach_shaping_per_m: float = 0.0,
+        approach_shaping_discount: float = 1.0,
     ) -> None:
         super().__init__("lwr4", objective, robot, move_base, force_budget_n, start_distance_m,
                          episode_duration_s, distance_sensing, render_mode,
-                         approach_shaping_per_m)
+                         approach_shaping_per_m, approach_shaping_discount)
