@@ -130,6 +130,8 @@ def test_reset_options_place_a_person_and_reject_unknown_keys() -> None:
         env.reset(seed=0, options={"human_base": {0: (1.1, 0.0)}})
     with pytest.raises(ValueError, match=r"unknown person 7"):
         env.reset(seed=0, options={"human_base_xy_m": {7: (1.1, 0.0)}})
+    with pytest.raises(ValueError, match=r"unknown person True"):
+        env.reset(seed=0, options={"human_base_xy_m": {True: (1.1, 0.0)}})
 
 
 def test_approach_shaping_is_a_potential_difference_that_pays_no_contact() -> None:

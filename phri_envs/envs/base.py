@@ -128,7 +128,8 @@ class PhriEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         n_humans = self.world.n_humans
         for k, xy in dict(options["human_base_xy_m"]).items():
             base = np.asarray(xy, dtype=float).ravel()
-            if not (isinstance(k, (int, np.integer)) and 0 <= k < n_humans):
+            if isinstance(k, bool) or not (isinstance(k, (int, np.integer))
+                                           and 0 <= k < n_humans):
                 raise ValueError(
                     f"options['human_base_xy_m']: unknown person {k!r}; valid choices: "
                     f"{list(range(n_humans))}"

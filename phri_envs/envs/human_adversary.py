@@ -143,8 +143,8 @@ untrustworthy (``info["sim_unstable"]``).
   (The earlier v0 was a foundation-stage placeholder, robot still and reward 0, never
   released with rewards; the id keeps -v0.) Later under v0: the optional ``approach``
   shaping term and its discount (off by default, so the default reward is unchanged);
-  ``w = 0`` for a contact that begins while a collision stop holds the robot; the robot side's first
-  observation is sensed with the person already at ``start_distance_m``.
+  ``w = 0`` for a contact that begins while a collision stop holds the robot; the robot
+  side's first observation is sensed with the person already at ``start_distance_m``.
 """
 
 from __future__ import annotations
