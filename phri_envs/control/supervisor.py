@@ -40,6 +40,16 @@ F/T wrench, and the command it sends itself):
 While the robot is stopped, a new strike (the high-pass filters crossing their thresholds
 after ``redetect_quiet_s`` of quiet) is reported as a detection of its own; the mode stays.
 
+An external body-collision detector (a learned one: ``phri_envs.shields.LearnedDetector``)
+may take part in the body-collision decision: :meth:`KR5Supervisor.step` takes its verdict
+of the cycle (``body_collision``) and ``SupervisorParams.external_body_rule`` says how it
+combines with the currents' test of eqs. (7)-(10) where that test starts a body-collision
+stop (mode ``task``): ``"or"`` either one, ``"replace"`` the external verdict alone. The
+localisation (an impact the F/T sensor sees is an end-effector collision), the
+intentional contact, the collaboration and its residual, the resume and the re-detection on
+a stopped robot stay the supervisor's own. Without a verdict (``body_collision=None``, the
+default) the supervisor is the paper's.
+
 The task itself is the caller's (a policy, or the paper's kinematic control): in the
 ``task`` mode its command passes through; in every other mode the supervisor replaces it.
 The thresholds of eqs. (8) and (10) and eps_r are the simulated robot's calibrated values
@@ -90,6 +100,10 @@ DETECTIONS: tuple[str, ...] = (
     "intentional_contact",
     "collision_during_collaboration",
 )
+
+
+#: Values of ``SupervisorParams.external_body_rule``.
+EXTERNAL_BODY_RULES: tuple[str, ...] = ("or", "replace")
 
 
 def _default_hpf() -> VariableThreshold:
@@ -160,6 +174,10 @@ class SupervisorParams:
         tool_mass_kg: mass behind the sensor (tool data sheet).
         tool_com_sensor_m: its centre of mass in the sensor frame (m).
         admittance: eq. (19) gains.
+        external_body_rule: how an external body-collision verdict (``step(...,
+            body_collision=...)``) combines with the currents' test in mode ``task``:
+            ``"or"`` (either starts a body-collision stop) or ``"replace"`` (the external
+            verdict alone; the currents still localise an impact and decide the resume).
     """
 
     current_hpf: VariableThreshold = field(default_factory=_default_hpf)
@@ -181,8 +199,12 @@ class SupervisorParams:
     tool_mass_kg: float = 0.3
     tool_com_sensor_m: tuple[float, float, float] = (0.0, 0.0, 0.0685)
     admittance: AdmittanceParams = field(default_factory=AdmittanceParams)
+    external_body_rule: str = "or"
 
     def __post_init__(self) -> None:
+        if self.external_body_rule not in EXTERNAL_BODY_RULES:
+            raise ValueError(f"external_body_rule: unknown {self.external_body_rule!r}; valid "
+                             f"choices: {list(EXTERNAL_BODY_RULES)}")
         n = len(self.monitored_joints)
         if len(self.current_hpf.tau_min_a) != n or len(self.current_lpf.tau_min_a) != n:
             raise ValueError("current_hpf, current_lpf: one threshold per monitored joint")
@@ -288,8 +310,17 @@ class KR5Supervisor:
         self._accels = []
 
     def step(self, q_rad: FloatArray, current_abs_a: FloatArray, wrench_sensor: FloatArray,
-             command_rad_s: FloatArray) -> SupervisorOutput:
-        """One RSI cycle: filter, detect, decide the command to send."""
+             command_rad_s: FloatArray, body_collision: bool | None = None
+             ) -> SupervisorOutput:
+        """One RSI cycle: filter, detect, decide the command to send.
+
+        Args:
+            q_rad, current_abs_a, wrench_sensor: the cycle's RSI readings.
+            command_rad_s: the caller's command (passed through in mode ``task``).
+            body_collision: an external detector's verdict for this cycle (a collision on
+                the robot's body), combined by ``params.external_body_rule``; None: the
+                currents' test alone (the paper).
+        """
         p = self.params
         q = np.asarray(q_rad, dtype=float)
         current = np.asarray(current_abs_a, dtype=float)
@@ -332,10 +363,19 @@ class KR5Supervisor:
         force_soft_onset = (not force_impact
                             and f_lpf > p.ee_force_fraction * p.force_lpf_threshold_n)
 
+        current_body_hit = hpf_hit or lpf_hit
+        if body_collision is None:
+            body_hit, impact_seen = current_body_hit, hpf_hit
+        else:
+            external = bool(body_collision)
+            body_hit = (current_body_hit or external if p.external_body_rule == "or"
+                        else external)
+            impact_seen = hpf_hit or external
+
         detection = "none"
         mode = self.mode
         if mode == "task":
-            if force_hit or (hpf_hit and force_impact):
+            if force_hit or (impact_seen and force_impact):
                 mode, detection = "ee_collision_stop", "ee_collision"
             elif force_soft:
                 mode, detection = "collaboration", "intentional_contact"
@@ -345,7 +385,7 @@ class KR5Supervisor:
                 self._i_wrench_hpf.reset(
                     (self.residual.wrench_torque_nm(q, wrench_world) / self.residual.k_m)[
                         self._joints])
-            elif (hpf_hit or lpf_hit) and not force_soft_onset:
+            elif body_hit and not force_soft_onset:
                 mode, detection = "body_collision_stop", "body_collision"
             self._quiet_s = 0.0
         elif mode == "ee_collision_stop":

@@ -17,6 +17,13 @@ in a recursive filter would stay there forever). On the episode's last step
 ``episode_metrics["detection"]`` holds per class true/false positives, false negatives and
 delays, and
 ``episode_metrics["detection_window_s"]`` the matching window.
+
+``detector``: the body-collision decision can come from another detector as well
+(``phri_envs.shields.body_detector.BodyCollisionDetector``, e.g. ``LearnedDetector``):
+the shield steps it every cycle on the RSI signals and the supervisor combines its verdict
+with the currents' test by ``SupervisorParams.external_body_rule`` ("or" by default); the
+rest of the supervisor (end effector, intentional contact, collaboration) is unchanged.
+Without one (the default) the shield is the paper's system.
 """
 
 from __future__ import annotations
@@ -35,6 +42,7 @@ from phri_envs.metrics.detection_scoring import (
     score_detections,
 )
 from phri_envs.robots.model import RobotModel
+from phri_envs.shields.body_detector import BodyCollisionDetector
 
 #: The observation entries the supervisor reads.
 _SUPERVISOR_SIGNALS = ("q_rad", "motor_current_abs_a", "wrench_sensor")
@@ -47,14 +55,23 @@ class DetectorShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
         env: the KR5 env.
         params: supervisor thresholds and timings (calibrated defaults).
         window_s: detection matching window for the scores (s).
+        detector: a body-collision detector taking part in the supervisor's body-collision
+            decision (module docstring), or None: the paper's supervisor alone.
     """
 
     def __init__(self, env: gym.Env, params: SupervisorParams | None = None,
-                 window_s: float = 0.5) -> None:
-        gym.utils.RecordConstructorArgs.__init__(self, params=params, window_s=window_s)
+                 window_s: float = 0.5, detector: BodyCollisionDetector | None = None
+                 ) -> None:
+        gym.utils.RecordConstructorArgs.__init__(self, params=params, window_s=window_s,
+                                                 detector=detector)
         gym.Wrapper.__init__(self, env)
         if getattr(getattr(env.unwrapped, "world", None), "robot", None) != "kr5":
             raise ValueError("env: DetectorShield needs a KR5 env (phri_envs/KR5Collab-v0)")
+        if detector is not None and not isinstance(detector, BodyCollisionDetector):
+            raise ValueError(
+                f"detector: expected a BodyCollisionDetector (name, reset(signals), "
+                f"step(signals) -> bool) or None, got {type(detector).__name__}")
+        self.detector = detector
         interface = env.unwrapped.robot
         params = dataclasses.replace(
             params if params is not None else SupervisorParams(),
@@ -74,7 +91,10 @@ class DetectorShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
         obs, info = self.env.reset(**kwargs)
         self._last_finite = {key: np.nan_to_num(np.asarray(obs[key], dtype=float), nan=0.0)
                              for key in _SUPERVISOR_SIGNALS}
-        self.supervisor.reset(*self._finite_signals(obs)[0])
+        signals = self._finite_signals(obs)[0]
+        self.supervisor.reset(*signals)
+        if self.detector is not None:
+            self.detector.reset(self._detector_signals(signals, obs))
         self._obs = obs
         self._t_s = 0.0
         self._detections = []
@@ -98,13 +118,23 @@ class DetectorShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
             values.append(x)
         return values, held
 
+    @staticmethod
+    def _detector_signals(signals: list[np.ndarray], obs: dict[str, np.ndarray]
+                          ) -> dict[str, np.ndarray]:
+        """The RSI signals a detector gets: the held readings and the last command."""
+        return {**dict(zip(_SUPERVISOR_SIGNALS, signals, strict=True)),
+                "q_ref_dot_rad_s": np.asarray(obs["q_ref_dot_rad_s"], dtype=float)}
+
     def step(self, action: np.ndarray) -> tuple[dict[str, np.ndarray], float, bool, bool,
                                                  dict[str, Any]]:
         if self._obs is None:
             raise RuntimeError("DetectorShield: call reset() before step()")
         obs = self._obs
         signals, held = self._finite_signals(obs)
-        out = self.supervisor.step(*signals, np.asarray(action, dtype=float))
+        body = (None if self.detector is None
+                else bool(self.detector.step(self._detector_signals(signals, obs))))
+        out = self.supervisor.step(*signals, np.asarray(action, dtype=float),
+                                   body_collision=body)
         if out.detection != "none":
             self._detections.append(Detection(self._t_s, out.detection))
         command = np.clip(out.command_rad_s, self.action_space.low, self.action_space.high)
