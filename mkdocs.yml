@@ -35,6 +35,7 @@ nav:
       - Rendering: rendering.md
   - Metrics: metrics.md
   - Shields around your policy: shields.md
+  - Where the detectors fail: detection_map.md
   - Reproductions: reproductions.md
   - Benchmark (phri-bench): benchmark.md
   - Training an adversary: adversary.md

@@ -16,7 +16,15 @@ Per contact class, over all episodes:
 - the detection delay (detection time minus contact onset) distribution: median, 90th
   percentile, max, and a histogram (``detection_delays.png``).
 
-Rows: one per (seed, class). Quick and full differ only by the seeds ``phri-bench`` passes.
+Both detectors, on the same scenarios and seeds: ``supervisor``, the paper's
+(``DetectorShield`` as it comes), and ``learned``, ``DetectorShield(env,
+detector=LearnedDetector.pretrained())`` (the learned body-collision detector OR-ed with the
+supervisor's currents' test, ``phri_envs.shields.learned_detector``; it needs torch, the
+``rl`` extra: without it only the supervisor runs). The random scenarios are a behaviour the
+learned detector never saw in training (several people and events, clamps).
+
+Rows: one per (detector, seed, class). Quick and full differ only by the seeds
+``phri-bench`` passes.
 """
 
 from __future__ import annotations
@@ -33,15 +41,32 @@ CLASSES = ("ee_collision", "body_collision", "intentional_contact",
            "collision_during_collaboration")
 
 
-def episode(seed: int) -> dict[str, Any]:
-    """One random-scenario episode under the paper's full system; its detection scores."""
+#: The detectors compared (module docstring).
+DETECTORS = ("supervisor", "learned")
+
+
+def _detectors() -> tuple[str, ...]:
+    """The detectors this installation can run (the learned one needs torch)."""
+    try:
+        import torch  # noqa: F401
+    except ImportError:
+        return DETECTORS[:1]
+    return DETECTORS
+
+
+def episode(job: int | tuple[str, int]) -> dict[str, Any]:
+    """One random-scenario episode (``seed`` or ``(detector, seed)``) under the paper's
+    full system, or with the learned detector; its detection scores."""
     import gymnasium as gym
 
     import phri_envs  # noqa: F401
     from phri_envs.control import paper_policy
-    from phri_envs.shields import DetectorShield
+    from phri_envs.shields import DetectorShield, LearnedDetector
 
-    env = DetectorShield(gym.make("phri_envs/KR5Collab-v0", scenario="random"))
+    detector, seed = ("supervisor", job) if isinstance(job, int) else job
+    learned = LearnedDetector.pretrained() if detector == "learned" else None
+    env = DetectorShield(gym.make("phri_envs/KR5Collab-v0", scenario="random"),
+                         detector=learned)
     policy = paper_policy(env)
     obs, info = env.reset(seed=seed)
     while True:
@@ -52,7 +77,7 @@ def episode(seed: int) -> dict[str, Any]:
     scenario = env.unwrapped.scenario
     env.close()
     return {
-        "seed": seed, "duration_s": float(metrics["duration_s"]),
+        "detector": detector, "seed": seed, "duration_s": float(metrics["duration_s"]),
         "n_scenario_events": len(scenario.events),
         "sim_unstable": bool(info.get("sim_unstable", False)),
         "window_s": float(metrics.get("detection_window_s", float("nan"))),
@@ -83,7 +108,8 @@ def aggregate(episodes: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
     return out
 
 
-def plot(totals: dict[str, dict[str, Any]], out_dir: Path) -> Path:
+def plot(totals: dict[str, dict[str, Any]], out_dir: Path, detector: str = "supervisor"
+         ) -> Path:
     """Histogram of the detection delays per class."""
     import matplotlib
 
@@ -101,10 +127,13 @@ def plot(totals: dict[str, dict[str, Any]], out_dir: Path) -> Path:
     ax.axvline(0.0, color="k", lw=0.8)
     ax.set_xlabel("detection delay (s): detection time minus contact onset")
     ax.set_ylabel("detections")
-    ax.set_title("KR5 supervisor (Mariotti et al.) on random scenarios")
+    ax.set_title("KR5 supervisor (Mariotti et al.) on random scenarios" if detector ==
+                 "supervisor" else f"KR5 supervisor with the {detector} detector, random "
+                 "scenarios")
     ax.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
-    path = out_dir / "detection_delays.png"
+    path = out_dir / ("detection_delays.png" if detector == "supervisor"
+                      else f"detection_delays_{detector}.png")
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
@@ -116,13 +145,18 @@ def _fmt(x: float, scale: float = 1.0, digits: int = 2) -> str:
 
 def run(options: SuiteOptions) -> SuiteResult:
     """Run the episodes (see the module docstring)."""
-    episodes = parallel_map(episode, list(options.seeds), options.workers, desc="detection")
+    detectors = _detectors()
+    jobs = [(d, seed) for d in detectors for seed in options.seeds]
+    everything = parallel_map(episode, jobs, options.workers, desc="detection")
+    by_detector = {d: [e for e in everything if e["detector"] == d] for d in detectors}
+    episodes = by_detector["supervisor"]
     rows = []
-    for e in episodes:
+    for e in everything:
         for c in CLASSES:
             s = e["detection"][c]
             rows.append({
-                "seed": e["seed"], "contact_class": c, "duration_s": e["duration_s"],
+                "detector": e["detector"], "seed": e["seed"], "contact_class": c,
+                "duration_s": e["duration_s"],
                 "n_scenario_events": e["n_scenario_events"],
                 "true_positives": s["true_positives"], "false_positives": s["false_positives"],
                 "false_negatives": s["false_negatives"],
@@ -132,6 +166,7 @@ def run(options: SuiteOptions) -> SuiteResult:
             })
     totals = aggregate(episodes)
     figure = plot(totals, options.out_dir)
+    totals_by = {d: aggregate(eps) for d, eps in by_detector.items()}
     minutes = sum(e["duration_s"] for e in episodes) / 60.0
     window = episodes[0]["window_s"] if episodes else float("nan")
     md = [
@@ -158,5 +193,28 @@ def run(options: SuiteOptions) -> SuiteResult:
     if unstable:
         md += ["", f"Episodes truncated by an unstable simulation: seeds {unstable}."]
     md += ["", f"![detection_delays]({options.out_dir.name}/{figure.name})"]
+    figures = [figure]
+    for d in detectors[1:]:
+        t_d = totals_by[d]
+        md += ["", f"The same episodes with the {d} detector (`DetectorShield(env, "
+               "detector=LearnedDetector.pretrained())`: its body-collision verdict OR-ed "
+               "with the currents' test; the rest of the supervisor unchanged):", "",
+               "| class | TP | FP | FN | recall | precision | FP / min | delay median (ms) "
+               "| p90 (ms) | supervisor: TP / FP / FN |",
+               "|---|---|---|---|---|---|---|---|---|---|"]
+        for c in CLASSES:
+            t, ref = t_d[c], totals[c]
+            md.append(
+                f"| {c} | {t['true_positives']} | {t['false_positives']} | "
+                f"{t['false_negatives']} | {_fmt(t['recall'])} | {_fmt(t['precision'])} | "
+                f"{_fmt(t['false_positives_per_min'])} | {_fmt(t['delay_median_s'], 1e3, 0)} "
+                f"| {_fmt(t['delay_p90_s'], 1e3, 0)} | {ref['true_positives']} / "
+                f"{ref['false_positives']} / {ref['false_negatives']} |")
+        figures.append(plot(t_d, options.out_dir, d))
+        md += ["", f"![{figures[-1].stem}]({options.out_dir.name}/{figures[-1].name})"]
+    if len(detectors) == 1:
+        md += ["", "The learned detector was not run: torch (the `rl` extra) is missing."]
     return SuiteResult(name="detection", rows=rows, summary_md="\n".join(md),
-                       figures=[figure], data={"totals": totals, "episodes": episodes})
+                       figures=figures, data={"totals": totals, "episodes": episodes,
+                                              "totals_by_detector": totals_by,
+                                              "episodes_by_detector": by_detector})

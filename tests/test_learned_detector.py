@@ -1,0 +1,236 @@
+"""The learned body-collision detector: data pipeline, checkpoint, and the shipped detector.
+
+Fast checks on synthetic streams (features, labels, recordings on disk, the checkpoint's
+load and refusal paths, streaming equal to batch scoring), then the shipped checkpoint in the
+simulator: it detects fixed strikes within a delay, stays quiet on a contact-free run, and
+its replay on a recording gives the closed loop's first detection (``DetectorShield``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+import phri_envs  # noqa: E402, F401
+from baselines import detection_trials as dt  # noqa: E402
+from baselines import train_detector as td  # noqa: E402
+from phri_envs.shields import DetectorShield, LearnedDetector  # noqa: E402
+from phri_envs.shields.body_detector import RSI_SIGNALS  # noqa: E402
+from phri_envs.shields.learned_detector import (  # noqa: E402
+    build_network,
+    feature_rows,
+    write_checkpoint,
+)
+
+WINDOW = 16
+
+
+def synthetic_stream(n: int, seed: int = 0) -> dict[str, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    return {k: rng.normal(size=(n, 6)).astype(np.float32) for k in RSI_SIGNALS}
+
+
+def synthetic_recording(onset_s: float | None, body: str = "link4", kind: str = "strike",
+                        n: int = 200, intent: str = "accidental") -> dt.Recording:
+    contacts = [] if onset_s is None else [{"onset_s": onset_s, "robot_body": body, "human": 1,
+                                            "segment": "human1/hand_right", "intent": intent}]
+    return dt.Recording(synthetic_stream(n), np.zeros((n, 6), np.float32), 0.012, contacts,
+                        {"kind": kind})
+
+
+def test_feature_rows_are_each_signal_and_its_change() -> None:
+    s = synthetic_stream(5)
+    rows = feature_rows(s)
+    assert rows.shape == (5, 48) and rows.dtype == np.float32
+    for j, key in enumerate(RSI_SIGNALS):
+        np.testing.assert_allclose(rows[:, 12 * j:12 * j + 6], s[key], rtol=1e-6)
+        np.testing.assert_allclose(rows[1:, 12 * j + 6:12 * j + 12], np.diff(s[key], axis=0),
+                                   rtol=1e-5, atol=1e-6)
+        np.testing.assert_array_equal(rows[0, 12 * j + 6:12 * j + 12], 0.0)
+
+
+def test_labels_mark_the_first_cycles_after_a_body_collision() -> None:
+    # Onset at 1.000 s: the first reading latched after it is cycle ceil(1.0 / 0.012) = 84.
+    y, mask = td.labels(synthetic_recording(1.0))
+    assert np.flatnonzero(y).tolist() == list(range(84, 84 + td.POSITIVE_CYCLES))
+    assert mask[:84].all() and mask[84:88].all() and not mask[88:].any()
+    # On the tool: no positive, the strike left out from its onset.
+    y, mask = td.labels(synthetic_recording(1.0, body="tool"))
+    assert not y.any() and mask[:84].all() and not mask[84:].any()
+    # Contact-free and soft pushes: all negative; a push's accidental contact ends it.
+    y, mask = td.labels(synthetic_recording(None, kind="free"))
+    assert not y.any() and mask.all()
+    y, mask = td.labels(synthetic_recording(1.0, body="tool", kind="push",
+                                            intent="intentional"))
+    assert not y.any() and mask.all()
+    y, mask = td.labels(synthetic_recording(1.0, body="link5", kind="push"))
+    assert not y.any() and mask[:84].all() and not mask[84:].any()
+
+
+def test_recordings_round_trip_on_disk(tmp_path: Path) -> None:
+    recs = [synthetic_recording(1.0), synthetic_recording(None, kind="free", n=50)]
+    td.save_recordings(tmp_path / "x.npz", recs)
+    back = td.load_recordings(tmp_path / "x.npz")
+    assert [r.n_cycles for r in back] == [200, 50]
+    for a, b in zip(recs, back, strict=True):
+        for key in RSI_SIGNALS:
+            np.testing.assert_array_equal(a.signals[key], b.signals[key])
+        assert a.contacts == b.contacts and a.spec == b.spec
+
+
+def test_dataset_windows_start_with_the_first_reading() -> None:
+    rec = synthetic_recording(1.0)
+    data = td.build_dataset([rec, rec], WINDOW)
+    rows = feature_rows(rec.signals)
+    w = data.windows(np.array([0, 5, 200 + 30]), WINDOW)
+    np.testing.assert_array_equal(w[0], np.repeat(rows[:1], WINDOW, axis=0))
+    np.testing.assert_array_equal(w[1, -6:], rows[:6])
+    np.testing.assert_array_equal(w[1, :-6], np.repeat(rows[:1], WINDOW - 6, axis=0))
+    np.testing.assert_array_equal(w[2], rows[30 - WINDOW + 1:31])
+
+
+def tiny_checkpoint(folder: Path, threshold: float = 0.5) -> Path:
+    torch.manual_seed(0)
+    net = build_network(48, WINDOW, channels=4, hidden=4)
+    write_checkpoint(folder, net, WINDOW, threshold, {"note": "untrained, for the test"},
+                     channels=4, hidden=4)
+    return folder
+
+
+def test_streaming_steps_equal_batch_probabilities(tmp_path: Path) -> None:
+    detector = LearnedDetector.load(tiny_checkpoint(tmp_path))
+    stream = synthetic_stream(60, seed=3)
+    batch = detector.probabilities(stream)
+    detector.reset({k: v[0] for k, v in stream.items()})
+    streamed = []
+    for i in range(60):
+        detector.step({k: v[i] for k, v in stream.items()})
+        streamed.append(detector.last_probability)
+    np.testing.assert_allclose(streamed, batch, rtol=1e-5, atol=1e-6)
+    assert np.ptp(batch) > 1e-4  # the untrained network still depends on its input
+
+
+def test_checkpoint_refusals_name_what_differs(tmp_path: Path) -> None:
+    folder = tiny_checkpoint(tmp_path / "ok")
+    LearnedDetector.load(folder)
+    LearnedDetector.load(folder / "model.pt")
+    with pytest.raises(ValueError, match=r"window 16 cycles \(expected 24\)"):
+        LearnedDetector.load(folder, window=24)
+    with pytest.raises(ValueError, match="cycle_s"):
+        LearnedDetector.load(folder, cycle_s=0.004)
+    with pytest.raises(ValueError, match="signals"):
+        LearnedDetector.load(folder, signals=("q_rad", "motor_current_abs_a"))
+    sidecar = json.loads((folder / "model.json").read_text())
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "model.pt").write_bytes((folder / "model.pt").read_bytes())
+    (bad / "model.json").write_text(json.dumps({**sidecar, "signals": sidecar["signals"][::-1]}))
+    with pytest.raises(ValueError, match="signals"):
+        LearnedDetector.load(bad)
+    (bad / "model.json").write_text(json.dumps({**sidecar, "architecture": {
+        **sidecar["architecture"], "channels": 8}}))
+    with pytest.raises(ValueError, match="does not fit the architecture"):
+        LearnedDetector.load(bad)
+    (bad / "model.json").write_text(json.dumps({k: v for k, v in sidecar.items()
+                                                if k != "threshold"}))
+    with pytest.raises(ValueError, match="threshold"):
+        LearnedDetector.load(bad)
+    missing = tmp_path / "nowhere"
+    with pytest.raises(FileNotFoundError, match=re.escape(str(missing / "model.pt"))):
+        LearnedDetector.load(missing)
+    (bad / "model.json").unlink()
+    with pytest.raises(FileNotFoundError, match=r"model\.json"):
+        LearnedDetector.load(bad)
+
+
+def test_the_package_imports_without_torch_and_says_which_extra() -> None:
+    code = (
+        "import sys; sys.modules['torch'] = None\n"
+        "import phri_envs, phri_envs.shields\n"
+        "from phri_envs.shields import DetectorShield, LearnedDetector\n"
+        "try:\n"
+        "    LearnedDetector.pretrained()\n"
+        "except ImportError as e:\n"
+        "    print('ImportError:', e)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, timeout=120)
+    assert "ImportError:" in out.stdout and "phri_envs[rl]" in out.stdout, out.stdout
+
+
+# -- the shipped detector in the simulator ----------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def shipped() -> LearnedDetector:
+    return LearnedDetector.pretrained()
+
+
+def test_the_shipped_checkpoint_records_what_it_expects(shipped: LearnedDetector) -> None:
+    s = shipped.sidecar
+    assert tuple(s["signals"]) == RSI_SIGNALS and s["cycle_s"] == 0.012
+    assert 0.0 < s["threshold"] < 1.0
+    assert {"train", "val", "held_out"} <= set(s["training"])
+    size = Path(shipped.path).stat().st_size
+    assert size < 200 * 1024  # small: tens of kilobytes
+
+
+#: Strikes the shipped detector must catch (landing where aimed, checked below) and the
+#: largest delay allowed (s): within three RSI cycles of the onset.
+FIXED_STRIKES = [
+    dt.StrikeTrial("link4", "side", 1.0, "task", 910_001),
+    dt.StrikeTrial("link2", "side", 1.5, "task", 910_002),
+    dt.StrikeTrial("link5", "front", 0.8, "stopped", 910_003),
+]
+MAX_DELAY_S = 0.036
+
+
+@pytest.mark.parametrize("trial", FIXED_STRIKES, ids=lambda t: f"{t.target}-{t.direction}")
+def test_the_shipped_detector_catches_fixed_strikes(shipped: LearnedDetector,
+                                                    trial: dt.StrikeTrial) -> None:
+    rec = dt.run_strike(trial)
+    first = rec.first_contact()
+    assert first is not None and dt.body_group(first["robot_body"]) == trial.target
+    detections = dt.replay(rec, shipped.verdicts(rec.signals), "replace")
+    outcome = dt.first_event_outcome(rec, detections)
+    assert outcome["outcome"] == "detected", (outcome, detections)
+    assert 0.0 <= outcome["delay_s"] <= MAX_DELAY_S
+
+
+def test_the_shipped_detector_is_quiet_without_contact(shipped: LearnedDetector) -> None:
+    rec = dt.run_contact_free(dt.ContactFreeRun("random_task", 60.0, 910_100))
+    p = shipped.probabilities(rec.signals)
+    assert not (p > shipped.threshold).any(), float(p.max())
+    assert p.max() < shipped.threshold  # and not by luck at one cycle: the margin
+    assert math.isfinite(float(np.log(shipped.threshold / (1 - shipped.threshold))))
+
+
+def test_replay_gives_the_closed_loops_first_detection(shipped: LearnedDetector) -> None:
+    """``detection_trials.replay`` on a recording and ``DetectorShield`` in the loop: the
+    same first detection, at the same cycle."""
+    trial = FIXED_STRIKES[0]
+    rec = dt.run_strike(trial)
+    replayed = dt.replay(rec, shipped.verdicts(rec.signals), "or")
+    scenario, policy, _ = dt.strike_setup(trial)
+    env = DetectorShield(gym.make("phri_envs/KR5Collab-v0", scenario=scenario),
+                         detector=LearnedDetector.pretrained())
+    policy = policy(env)
+    obs, _ = env.reset(seed=trial.seed)
+    closed = None
+    for k in range(rec.n_cycles):
+        obs, _, _, _, info = env.step(policy(obs))
+        if info["detection"] != "none":
+            closed = (k * env.unwrapped.dt, info["detection"])
+            break
+    assert closed is not None and replayed
+    assert closed[1] == replayed[0][1] and closed[0] == pytest.approx(replayed[0][0], abs=1e-9)
