@@ -422,7 +422,8 @@ def expected_class(recording: Recording) -> str | None:
 
 
 def first_event_outcome(recording: Recording, detections: list[tuple[float, str]],
-                        window_s: float = 0.5, lead_s: float = 0.05) -> dict[str, Any]:
+                        window_s: float = 0.5, lead_s: float = 0.05,
+                        expected: str | None = None) -> dict[str, Any]:
     """A strike's outcome by the detector's first event (the module's rule).
 
     ``outcome``: "detected" (the first event names the expected class within
@@ -430,10 +431,11 @@ def first_event_outcome(recording: Recording, detections: list[tuple[float, str]
     window), "missed" (no event in it), "early_alarm" (an event before onset - lead_s: the
     robot would have stopped before the strike), "no_contact" (the hand touched nothing).
     ``delay_s`` is the first event's time minus the onset for "detected", else NaN. The
-    window and lead are ``metrics.detection_scoring``'s defaults.
+    window and lead are ``metrics.detection_scoring``'s defaults. ``expected``: the class
+    to name instead of :func:`expected_class`'s (a soft push: "intentional_contact").
     """
     first = recording.first_contact()
-    expected = expected_class(recording)
+    expected = expected_class(recording) if expected is None else expected
     base = {"expected_class": expected, "delay_s": math.nan, "first_event": "none"}
     if first is None:
         return {**base, "outcome": "no_contact"}

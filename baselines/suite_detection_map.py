@@ -34,14 +34,29 @@ x the three directions x the three activities x up to 3 seeds (``--seeds``, firs
 and 60 one-minute contact-free runs (1 h). The learned variants need torch (the ``rl``
 extra); without it the suite maps the supervisor alone and says so.
 
+The paper's scenario (80 s, seven events) in the loop: ``DetectorShield`` + ``paper_policy``
+with each detector (the learned ones must keep its 7 of 7 without a false positive). The
+learned detector's CPU time per RSI cycle (``LearnedDetector.step``, ``time.process_time``
+over a recorded strike, best of 3 passes) is measured in the same run.
+
+The summary sets the figures against the issue's targets for the learned detector (recall
+>= 0.95 on strikes at 0.5 m/s or faster on every link and direction, median delay <= 24 ms,
+<= 1 false alarm per hour, the paper scenario 7 of 7 with no false positive): met or MISSED,
+as measured (the quick grid is too small to settle them: run ``--full``).
+
 Rows: one per (strike, detector). Figures: per detector, recall heatmaps by landed part
-against speed, direction and activity (``recall_<detector>.png``).
+against speed, direction and activity (``recall_<detector>.png``). Not in the quick default
+selection (``QUICK_DEFAULT``): it takes minutes even quick; name it with ``--suite``.
 """
 
 from __future__ import annotations
 
+import argparse
+import json
 import math
+import sys
 from collections.abc import Sequence
+from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -79,6 +94,13 @@ SEED_BASE = 600_000
 FREE_SEED_BASE = 700_000
 #: The target of the issue's benchmark: strikes at this speed or faster.
 TARGET_SPEED_M_S = 0.5
+#: The learned detector's targets: recall per cell (link x direction) on strikes at
+#: TARGET_SPEED_M_S or faster, median delay (s), false alarms per hour.
+TARGET_RECALL, TARGET_DELAY_MEDIAN_S, TARGET_FALSE_ALARMS_PER_H = 0.95, 0.024, 1.0
+#: phri-bench: not in the default selection (minutes even quick).
+QUICK_DEFAULT = False
+#: Seed of the paper-scenario episode.
+PAPER_SEED = 0
 
 
 @lru_cache(maxsize=1)
@@ -121,25 +143,154 @@ def free_rows(run: ContactFreeRun) -> list[dict[str, Any]]:
              "alarm_times_s": [t for t, _ in detections[v]]} for v in detections]
 
 
+def paper_rows(variant: str) -> list[dict[str, Any]]:
+    """The paper's scenario in the loop (``DetectorShield`` + ``paper_policy``) with one
+    detector variant: per contact class the true and false positives and the misses."""
+    import dataclasses
+
+    import gymnasium as gym
+
+    import phri_envs  # noqa: F401
+    from phri_envs.control import SupervisorParams, paper_policy
+    from phri_envs.shields import DetectorShield
+
+    rule = {"learned_or": "or", "learned_replace": "replace"}.get(variant)
+    params = None if rule is None else dataclasses.replace(SupervisorParams(),
+                                                           external_body_rule=rule)
+    env = DetectorShield(gym.make("phri_envs/KR5Collab-v0", scenario="paper"), params,
+                         detector=None if rule is None else _learned())
+    policy = paper_policy(env)
+    obs, info = env.reset(seed=PAPER_SEED)
+    while True:
+        obs, _, terminated, truncated, info = env.step(policy(obs))
+        if terminated or truncated:
+            break
+    env.close()
+    scores = info["episode_metrics"]["detection"]
+    return [{"detector": variant, "contact_class": c, "true_positives": v["true_positives"],
+             "false_positives": v["false_positives"], "false_negatives": v["false_negatives"]}
+            for c, v in scores.items() if isinstance(v, dict) and "true_positives" in v]
+
+
+def inference_us_per_cycle() -> float:
+    """CPU time of one ``LearnedDetector.step`` (us) over a recorded strike (module
+    docstring); NaN without torch."""
+    if _learned() is None:
+        return math.nan
+    from baselines.train_detector import us_per_cycle
+
+    rec = run_strike(StrikeTrial("link4", "side", 1.0, "task", SEED_BASE - 1))
+    return us_per_cycle(_learned(), rec)
+
+
+def targets(totals: dict[str, Any], rows: Sequence[dict[str, Any]],
+            paper: Sequence[dict[str, Any]], variant: str) -> list[tuple[str, str, bool]]:
+    """The learned detector's targets for one variant: (target, measured, met)."""
+    t = totals[variant]
+    cells = []
+    for part in MAP_BODIES:
+        if part == "tool":
+            continue
+        for d in sorted({r["direction"] for r in rows}):
+            sel = [r for r in rows if r["detector"] == variant and r["landed_on"] == part
+                   and r["direction"] == d and r["speed_m_s"] >= TARGET_SPEED_M_S
+                   and r["outcome"] != "no_contact"]
+            if sel:
+                cells.append((_cell_stats(sel)["recall"], f"{part} from the {d}"))
+    worst = min(cells) if cells else (math.nan, "none")
+    mine = [p for p in paper if p["detector"] == variant]
+    tp = sum(p["true_positives"] for p in mine)
+    fp = sum(p["false_positives"] for p in mine)
+    fn = sum(p["false_negatives"] for p in mine)
+    return [
+        (f"recall >= {TARGET_RECALL} on every link x direction cell, >= {TARGET_SPEED_M_S} "
+         "m/s", f"lowest {_fmt(worst[0])} ({worst[1]}; {len(cells)} cells)",
+         bool(cells) and worst[0] >= TARGET_RECALL),
+        (f"median delay <= {TARGET_DELAY_MEDIAN_S * 1e3:.0f} ms",
+         f"{_fmt(t['all']['delay_median_s'], 1e3, 0)} ms",
+         bool(t["all"]["delay_median_s"] <= TARGET_DELAY_MEDIAN_S)),
+        (f"<= {TARGET_FALSE_ALARMS_PER_H:g} false alarm per hour",
+         f"{t['false_alarms']} in {t['contact_free_hours']:.2f} h",
+         t["contact_free_hours"] >= 1.0
+         and t["false_alarms_per_hour"] <= TARGET_FALSE_ALARMS_PER_H),
+        ("paper scenario 7 of 7, no false positive",
+         f"{tp} TP, {fp} FP, {fn} FN" if mine else "not run", bool(mine) and tp == 7
+         and fp == 0 and fn == 0),
+    ]
+
+
+@dataclass(frozen=True)
+class MapGrid:
+    """The axes of a map (module docstring): every part of :data:`MAP_BODIES` x these.
+
+    Attributes:
+        speeds_m_s, directions, activities: the grid's values.
+        seeds: seeds per cell (each cell's episode seeds are ``SEED_BASE + 100 cell + s``;
+            a cell is one part, direction, speed and activity, numbered over the full
+            grid's axes so that a smaller grid's cells keep their seeds).
+        free_minutes: contact-free random-task minutes (runs of ``FREE_RUN_S``).
+    """
+
+    speeds_m_s: tuple[float, ...]
+    directions: tuple[str, ...]
+    activities: tuple[str, ...]
+    seeds: tuple[int, ...]
+    free_minutes: float
+
+    def __post_init__(self) -> None:
+        for name, values, valid in (("directions", self.directions, FULL_DIRECTIONS),
+                                    ("activities", self.activities, FULL_ACTIVITIES)):
+            bad = [v for v in values if v not in valid]
+            if bad or not values:
+                raise ValueError(f"{name}: {bad or 'empty'} not allowed; valid: {list(valid)}")
+        if not self.speeds_m_s or any(not 0.1 <= v <= 3.0 for v in self.speeds_m_s):
+            raise ValueError(f"speeds_m_s: each in [0.1, 3.0] m/s, got {self.speeds_m_s}")
+        if not self.seeds or any(not 0 <= v < 100 for v in self.seeds):
+            raise ValueError(f"seeds: each in 0-99, got {self.seeds}")
+        if self.free_minutes < 0:
+            raise ValueError(f"free_minutes: must be >= 0, got {self.free_minutes}")
+
+    @classmethod
+    def of(cls, options: SuiteOptions) -> MapGrid:
+        """The quick or the full grid (module docstring)."""
+        if options.quick:
+            return cls(QUICK_SPEEDS_M_S, QUICK_DIRECTIONS, QUICK_ACTIVITIES,
+                       tuple(options.seeds[:1]), FREE_MINUTES[0])
+        return cls(FULL_SPEEDS_M_S, FULL_DIRECTIONS, FULL_ACTIVITIES,
+                   tuple(options.seeds[:3]), FREE_MINUTES[1])
+
+    def strikes(self) -> list[StrikeTrial]:
+        """Every strike of the grid."""
+        trials = []
+        for body in MAP_BODIES:
+            for direction in self.directions:
+                for speed in self.speeds_m_s:
+                    for activity in self.activities:
+                        cell = _cell_number(body, direction, speed, activity)
+                        trials.extend(StrikeTrial(body, direction, speed, activity,
+                                                  SEED_BASE + 100 * cell + seed)
+                                      for seed in self.seeds)
+        return trials
+
+    def free_runs(self) -> list[ContactFreeRun]:
+        """The contact-free runs."""
+        n = round(self.free_minutes * 60.0 / FREE_RUN_S)
+        return [ContactFreeRun("random_task", FREE_RUN_S, FREE_SEED_BASE + i) for i in range(n)]
+
+
+def _cell_number(body: str, direction: str, speed_m_s: float, activity: str) -> int:
+    """A cell's number on the full grid's axes (other speeds after them, by value)."""
+    speeds = list(FULL_SPEEDS_M_S)
+    i_speed = (speeds.index(speed_m_s) if speed_m_s in speeds
+               else len(speeds) + round(100 * speed_m_s))
+    n_d, n_a = len(FULL_DIRECTIONS), len(FULL_ACTIVITIES)
+    return (((MAP_BODIES.index(body) * n_d + FULL_DIRECTIONS.index(direction)) * 400
+             + i_speed) * n_a + FULL_ACTIVITIES.index(activity))
+
+
 def grid(options: SuiteOptions) -> list[StrikeTrial]:
     """The strikes of the quick or full grid."""
-    if options.quick:
-        speeds, directions, activities, seeds = (QUICK_SPEEDS_M_S, QUICK_DIRECTIONS,
-                                                 QUICK_ACTIVITIES, options.seeds[:1])
-    else:
-        speeds, directions, activities, seeds = (FULL_SPEEDS_M_S, FULL_DIRECTIONS,
-                                                 FULL_ACTIVITIES, options.seeds[:3])
-    trials = []
-    cell = 0
-    for body in MAP_BODIES:
-        for direction in directions:
-            for speed in speeds:
-                for activity in activities:
-                    for seed in seeds:
-                        trials.append(StrikeTrial(body, direction, speed, activity,
-                                                  SEED_BASE + 100 * cell + seed))
-                    cell += 1
-    return trials
+    return MapGrid.of(options).strikes()
 
 
 def _cell_stats(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
@@ -222,14 +373,20 @@ def _fmt(x: float, scale: float = 1.0, digits: int = 2) -> str:
 
 
 def summary(rows: Sequence[dict[str, Any]], free: Sequence[dict[str, Any]],
-            totals: dict[str, Any], figures: Sequence[Path], options: SuiteOptions) -> str:
+            totals: dict[str, Any], figures: Sequence[Path], options: SuiteOptions,
+            paper: Sequence[dict[str, Any]] = (), us_per_cycle: float = math.nan,
+            grid_: MapGrid | None = None) -> str:
     """The suite's Markdown section."""
     variants = list(totals)
+    grid_name = "quick" if options.quick else "full"
+    if grid_ is not None and grid_ != MapGrid.of(options):
+        grid_name = (f"speeds {list(grid_.speeds_m_s)} m/s, {list(grid_.directions)}, "
+                     f"{list(grid_.activities)}, {len(grid_.seeds)} seed(s) per cell")
     strikes = [r for r in rows if r["detector"] == variants[0]]
     landed = [r for r in strikes if r["outcome"] != "no_contact"]
     md = [
         "## detection_map: where the KR5's collision detectors fail", "",
-        f"{len(strikes)} single strikes ({'quick' if options.quick else 'full'} grid; "
+        f"{len(strikes)} single strikes ({grid_name} grid; "
         f"`baselines.suite_detection_map`), each recorded once and replayed through every "
         "detector as `DetectorShield` runs it; scored by the detector's first event (the "
         "right class within 50 ms before to 0.5 s after the contact). Binned by the body "
@@ -275,30 +432,112 @@ def summary(rows: Sequence[dict[str, Any]], free: Sequence[dict[str, Any]],
         for r in mine:
             where[r["landed_on"]] = where.get(r["landed_on"], 0) + 1
         md.append(f"- {target}: " + ", ".join(f"{k} {n}" for k, n in sorted(where.items())))
+    if paper:
+        md += ["", f"The paper's scenario in the loop (`DetectorShield` + `paper_policy`, seed "
+               f"{PAPER_SEED}), all contact classes:", "",
+               "| detector | TP | FP | FN |", "|---|---|---|---|"]
+        for v in dict.fromkeys(p["detector"] for p in paper):
+            mine = [p for p in paper if p["detector"] == v]
+            md.append(f"| {v} | " + " | ".join(
+                str(sum(p[k] for p in mine)) for k in ("true_positives", "false_positives",
+                                                       "false_negatives")) + " |")
+    for v in variants:
+        if v == "supervisor":
+            continue
+        md += ["", f"Targets of the learned detector ({v}), as measured in this run "
+               "(a false-alarm rate needs at least an hour: `--full`):", "",
+               "| target | measured | verdict |", "|---|---|---|"]
+        md += [f"| {a} | {b} | {'met' if ok else 'MISSED'} |"
+               for a, b, ok in targets(totals, rows, paper, v)]
+    if np.isfinite(us_per_cycle):
+        md += ["", f"Learned detector inference: {us_per_cycle:.0f} us of CPU per RSI cycle "
+               "(`LearnedDetector.step`, `time.process_time`, best of 3 passes over a "
+               "recorded strike; the cycle is 12 000 us)."]
     if "supervisor" in variants and len(variants) == 1:
         md += ["", "The learned detector was not run: torch (the `rl` extra) is missing."]
     md += [""] + [f"![{p.stem}]({options.out_dir.name}/{p.name})" for p in figures]
     return "\n".join(md)
 
 
-def run(options: SuiteOptions) -> SuiteResult:
-    """Run the grid and the contact-free runs (module docstring)."""
-    trials = grid(options)
-    n_free = max(1, round(FREE_MINUTES[0 if options.quick else 1] * 60.0 / FREE_RUN_S))
-    runs = [ContactFreeRun("random_task", FREE_RUN_S, FREE_SEED_BASE + i) for i in range(n_free)]
-    nested = parallel_map(_job, [("strike", t) for t in trials] + [("free", r) for r in runs],
-                          options.workers, desc="detection_map")
-    rows = [row for job, rs in zip(trials + runs, nested, strict=True)
+def run(options: SuiteOptions, grid_: MapGrid | None = None) -> SuiteResult:
+    """Run the grid (``grid_``, or the quick or full one) and the contact-free runs (module
+    docstring)."""
+    g = grid_ if grid_ is not None else MapGrid.of(options)
+    trials, runs = g.strikes(), g.free_runs()
+    specs: list[Any] = [*trials, *runs]
+    jobs = ([("paper", v) for v in _paper_variants()] + [("strike", t) for t in trials]
+            + [("free", r) for r in runs])
+    nested = parallel_map(_job, jobs, options.workers, desc="detection_map")
+    n_paper = len(jobs) - len(specs)
+    paper = [row for rs in nested[:n_paper] for row in rs]
+    rows = [row for job, rs in zip(specs, nested[n_paper:], strict=True)
             if isinstance(job, StrikeTrial) for row in rs]
-    free = [row for job, rs in zip(trials + runs, nested, strict=True)
+    free = [row for job, rs in zip(specs, nested[n_paper:], strict=True)
             if isinstance(job, ContactFreeRun) for row in rs]
     totals = aggregate(rows, free)
     figures = [heatmap(totals, v, options.out_dir) for v in totals]
-    md = summary(rows, free, totals, figures, options)
+    us = inference_us_per_cycle()
+    md = summary(rows, free, totals, figures, options, paper, us, g)
+    verdicts = {v: [{"target": a, "measured": b, "met": ok}
+                    for a, b, ok in targets(totals, rows, paper, v)]
+                for v in totals if v != "supervisor"}
     return SuiteResult(name="detection_map", rows=rows, summary_md=md, figures=figures,
-                       data={"totals": totals, "contact_free": free})
+                       data={"totals": totals, "contact_free": free, "paper_scenario": paper,
+                             "learned_us_per_cycle": us, "targets": verdicts})
+
+
+def _paper_variants() -> tuple[str, ...]:
+    """The detectors run on the paper's scenario: the supervisor and the shield's default
+    rule with the learned detector."""
+    return tuple(v for v in _variants() if v != "learned_replace")
 
 
 def _job(job: tuple[str, Any]) -> list[dict[str, Any]]:
     kind, spec = job
+    if kind == "paper":
+        return paper_rows(spec)
     return strike_rows(spec) if kind == "strike" else free_rows(spec)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run a map on a grid of your choice (``phri-bench --suite detection_map`` runs the quick
+    or full one): ``python -m baselines.suite_detection_map --speeds 0.5,1.1,2.0 --out DIR``.
+    Writes ``DIR/summary.md``, ``DIR/detection_map.json``, ``DIR/detection_map.csv`` and the
+    heatmaps."""
+    from phri_envs.bench.cli import _jsonable, write_csv
+
+    parser = argparse.ArgumentParser(prog="python -m baselines.suite_detection_map",
+                                     description=main.__doc__)
+    parser.add_argument("--speeds", default=",".join(map(str, FULL_SPEEDS_M_S)),
+                        help="strike speeds (m/s), comma-separated")
+    parser.add_argument("--directions", default=",".join(FULL_DIRECTIONS))
+    parser.add_argument("--activities", default=",".join(FULL_ACTIVITIES))
+    parser.add_argument("--seeds", type=int, default=1, help="seeds per cell (0 ... N-1)")
+    parser.add_argument("--free-minutes", type=float, default=FREE_MINUTES[1])
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--out", type=Path, default=Path("out/detection_map"))
+    args = parser.parse_args(argv)
+    try:
+        g = MapGrid(tuple(float(v) for v in args.speeds.split(",")),
+                    tuple(args.directions.split(",")), tuple(args.activities.split(",")),
+                    tuple(range(args.seeds)), args.free_minutes)
+    except ValueError as error:
+        parser.error(str(error))
+    if args.workers < 1:
+        parser.error(f"--workers: must be >= 1, got {args.workers}")
+    out_dir = args.out / "detection_map"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    options = SuiteOptions(False, g.seeds, args.workers, out_dir)
+    result = run(options, g)
+    write_csv(args.out / "detection_map.csv", result.rows)
+    (args.out / "detection_map.json").write_text(json.dumps(_jsonable(
+        {"rows": result.rows, "data": result.data, "grid": g,
+         "command": "python -m baselines.suite_detection_map " + " ".join(
+             argv if argv is not None else sys.argv[1:])}), indent=1) + "\n")
+    (args.out / "summary.md").write_text(result.summary_md + "\n")
+    print(result.summary_md)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

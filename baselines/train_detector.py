@@ -2,8 +2,16 @@
 
 Run from the repository root (needs torch, the ``rl`` extra)::
 
-    python -m baselines.train_detector --out out/learned_detector          # data, train, test
-    python -m baselines.train_detector --out out/learned_detector --ship   # and ship it
+    python -m baselines.train_detector --quick         # end to end in a few minutes (smoke)
+    python -m baselines.train_detector                 # the shipped checkpoint's data sizes
+    python -m baselines.train_detector --ship          # ... and copy it into the package
+    python -m baselines.train_detector --test-only     # test the checkpoint in --out again
+
+``--quick`` (:data:`QUICK`) shrinks every data set and the epochs so that the whole pipeline
+(data, training, threshold, test, README) runs in a few minutes on two cores, into
+``out/learned_detector_quick``; its detector is a smoke test, not one to ship. The defaults
+are the sizes the shipped checkpoint was trained and tested with (its README gives them and
+the measured figures); generating their data takes about an hour of CPU per worker.
 
 Data (``baselines.detection_trials``): short episodes of ``KR5Collab-v0`` without a shield,
 each recorded as the RSI stream a detector reads, with the simulator's contact events:
@@ -90,6 +98,13 @@ JITTER_DEG = 20.0
 THRESHOLD_MARGIN = 0.5
 #: Length of one contact-free run (s).
 FREE_RUN_S = 60.0
+#: ``--quick``: the sizes of a few-minute end-to-end run (module docstring).
+QUICK: dict[str, Any] = {
+    "out": Path("out/learned_detector_quick"), "strikes": 16, "pushes": 2,
+    "free_minutes": 1.0, "val_strikes": 8, "val_pushes": 2, "val_free_minutes": 1.0,
+    "test_strikes": 16, "test_pushes": 2, "test_free_minutes": 1.0, "clamps": 4,
+    "epochs": 3, "negatives_per_epoch": 20_000,
+}
 
 
 # -- data specifications --------------------------------------------------------------------
@@ -456,6 +471,9 @@ def evaluate(recordings: Sequence[Recording], detector: Any) -> list[dict[str, A
                    "false_alarms": false_alarms(rec, detections[variant])}
             if rec.spec["kind"] == "strike":
                 row.update(first_event_outcome(rec, detections[variant]))
+            elif rec.spec["kind"] == "push" and first is not None:
+                row.update(first_event_outcome(rec, detections[variant],
+                                               expected="intentional_contact"))
             rows.append(row)
     return rows
 
@@ -486,6 +504,12 @@ def summarise(rows: Sequence[dict[str, Any]], min_speed_m_s: float = 0.5) -> dic
         }
         entry["false_alarms_per_hour"] = (entry["false_alarms_contact_free"] / free_h
                                           if free_h else math.nan)
+        pushes = [r for r in mine if r["kind"] == "push" and "outcome" in r]
+        entry["pushes"] = {"n": len(pushes),
+                           **{o: sum(r["outcome"] == o for r in pushes) for o in
+                              ("detected", "wrong_class", "missed", "early_alarm")},
+                           "wrong_class_as": sorted({r["first_event"] for r in pushes
+                                                     if r["outcome"] == "wrong_class"})}
         for group, keep in (("in_distribution", lambda r: not is_held_out(r)),
                             ("held_out", is_held_out), ("all", lambda r: True)):
             strikes = [r for r in mine if r["kind"] == "strike" and keep(r)
@@ -505,6 +529,31 @@ def summarise(rows: Sequence[dict[str, Any]], min_speed_m_s: float = 0.5) -> dic
     return out
 
 
+def recall_cells(rows: Sequence[dict[str, Any]], min_speed_m_s: float = 0.5
+                 ) -> dict[str, list[str]]:
+    """Per link struck first, per direction: "detected/strikes" of every variant, joined
+    by " / ", over the body strikes at ``min_speed_m_s`` or faster."""
+    from baselines.detection_trials import MAP_BODIES, VARIANTS
+
+    out = {}
+    for part in MAP_BODIES:
+        if part == "tool":
+            continue
+        cells = []
+        for direction in DIRECTIONS:
+            parts = []
+            for variant in VARIANTS:
+                sel = [r for r in rows if r["variant"] == variant and r["kind"] == "strike"
+                       and r["landed_on"] == part and r["direction"] == direction
+                       and r.get("expected_class") == "body_collision"
+                       and r["speed_m_s"] >= min_speed_m_s]
+                hits = sum(r["outcome"] == "detected" for r in sel)
+                parts.append(f"{hits}/{len(sel)}" if sel else "-")
+            cells.append(" / ".join(parts))
+        out[part] = cells
+    return out
+
+
 def us_per_cycle(detector: Any, recording: Recording, repeats: int = 3) -> float:
     """CPU time (``time.process_time``) of one ``LearnedDetector.step`` (us), best of
     ``repeats`` passes over a recording."""
@@ -518,6 +567,16 @@ def us_per_cycle(detector: Any, recording: Recording, repeats: int = 3) -> float
             detector.step(s)
         best = min(best, (time.process_time() - t0) / len(signals))
     return best * 1e6
+
+
+def split_info(recs: Sequence[Recording], split: str) -> dict[str, Any]:
+    """What a split holds (for the sidecar and the README)."""
+    kinds = [r.spec["kind"] for r in recs]
+    return {"seed_base": SPLIT_SEED_BASE[split], "strikes": kinds.count("strike"),
+            "pushes": kinds.count("push"),
+            "contact_free_minutes": sum(r.n_cycles * r.dt_s for r in recs
+                                        if r.spec["kind"] == "free") / 60.0,
+            "cycles": int(sum(r.n_cycles for r in recs))}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -543,15 +602,24 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--window", type=int, default=16, help="window (RSI cycles)")
     parser.add_argument("--channels", type=int, default=32)
     parser.add_argument("--hidden", type=int, default=32)
-    parser.add_argument("--epochs", type=int, default=30)
-    parser.add_argument("--negatives-per-epoch", type=int, default=200_000)
+    parser.add_argument("--epochs", type=int, default=6)
+    parser.add_argument("--negatives-per-epoch", type=int, default=150_000)
+    parser.add_argument("--lr", type=float, default=2e-3, help="Adam's learning rate")
+    parser.add_argument("--batch", type=int, default=512, help="windows per batch")
     parser.add_argument("--margin", type=float, default=THRESHOLD_MARGIN,
                         help="threshold margin (logits) above the validation alarms")
     parser.add_argument("--skip-test", action="store_true", help="train and stop")
+    parser.add_argument("--test-only", action="store_true",
+                        help="test the checkpoint already in --out (no data, no training)")
     parser.add_argument("--ship", action="store_true",
                         help="copy the checkpoint and its README into the package")
+    parser.add_argument("--quick", action="store_true",
+                        help="a few-minute end-to-end run with small data sets (QUICK); "
+                             "explicit sizes still win")
+    if parser.parse_known_args(argv)[0].quick:
+        parser.set_defaults(**QUICK)
     args = parser.parse_args(argv)
-    for name in ("workers", "threads", "window", "epochs", "channels", "hidden"):
+    for name in ("workers", "threads", "window", "epochs", "channels", "hidden", "batch"):
         if getattr(args, name) < 1:
             parser.error(f"--{name.replace('_', '-')}: must be >= 1, got {getattr(args, name)}")
     try:
@@ -570,63 +638,63 @@ def main(argv: list[str] | None = None) -> int:
         print(message, file=sys.stderr)
         log_lines.append(message)
 
-    t0 = time.perf_counter()
-    train_recs = (generate("train_strikes", strike_specs("train", args.strikes), data_dir,
-                           args.workers)
-                  + generate("train_pushes", push_specs("train", args.pushes), data_dir,
+    if args.test_only:
+        detector = LearnedDetector.load(out)
+        training = detector.sidecar["training"]
+        history = training["history"]
+        log(f"testing {out / 'model.pt'} (--test-only)")
+    else:
+        t0 = time.perf_counter()
+        train_recs = (generate("train_strikes", strike_specs("train", args.strikes), data_dir,
+                               args.workers)
+                      + generate("train_pushes", push_specs("train", args.pushes), data_dir,
+                                 args.workers)
+                      + generate("train_free", free_specs("train", args.free_minutes), data_dir,
+                                 args.workers))
+        val_recs = (generate("val_strikes", strike_specs("val", args.val_strikes), data_dir,
                              args.workers)
-                  + generate("train_free", free_specs("train", args.free_minutes), data_dir,
-                             args.workers))
-    val_recs = (generate("val_strikes", strike_specs("val", args.val_strikes), data_dir,
-                         args.workers)
-                + generate("val_pushes", push_specs("val", args.val_pushes), data_dir,
-                           args.workers)
-                + generate("val_free", free_specs("val", args.val_free_minutes), data_dir,
-                           args.workers))
-    log(f"data: {len(train_recs)} training and {len(val_recs)} validation episodes "
-        f"({time.perf_counter() - t0:.0f} s)")
-    train_data = build_dataset(train_recs, args.window)
-    val_data = build_dataset(val_recs, args.window)
-    log(f"cycles: train {len(train_data.index)} ({int(train_data.y.sum())} positive), "
-        f"val {len(val_data.index)} ({int(val_data.y.sum())} positive)")
-    t1 = time.process_time()
-    network, history = train(train_data, val_data, args.window, args.epochs, args.seed,
-                             args.negatives_per_epoch, args.channels, args.hidden, log=log)
-    train_cpu_s = time.process_time() - t1
-    p_val = probabilities(network, val_data, args.window)
-    val_probs = [p_val[val_data.recording == i] for i in range(len(val_recs))]
-    bare, threshold = choose_threshold(val_recs, val_probs, args.margin)
-    log(f"threshold: {threshold:.5f} (validation alarms stop at {bare:.5f}, margin "
-        f"{args.margin} logits); training CPU {train_cpu_s:.0f} s")
+                    + generate("val_pushes", push_specs("val", args.val_pushes), data_dir,
+                               args.workers)
+                    + generate("val_free", free_specs("val", args.val_free_minutes), data_dir,
+                               args.workers))
+        log(f"data: {len(train_recs)} training and {len(val_recs)} validation episodes "
+            f"({time.perf_counter() - t0:.0f} s)")
+        train_data = build_dataset(train_recs, args.window)
+        val_data = build_dataset(val_recs, args.window)
+        log(f"cycles: train {len(train_data.index)} ({int(train_data.y.sum())} positive), "
+            f"val {len(val_data.index)} ({int(val_data.y.sum())} positive)")
+        t1 = time.process_time()
+        network, history = train(train_data, val_data, args.window, args.epochs, args.seed,
+                                 args.negatives_per_epoch, args.channels, args.hidden,
+                                 lr=args.lr, batch=args.batch, log=log)
+        train_cpu_s = time.process_time() - t1
+        p_val = probabilities(network, val_data, args.window)
+        val_probs = [p_val[val_data.recording == i] for i in range(len(val_recs))]
+        bare, threshold = choose_threshold(val_recs, val_probs, args.margin)
+        log(f"threshold: {threshold:.5f} (validation alarms stop at {bare:.5f}, margin "
+            f"{args.margin} logits); training CPU {train_cpu_s:.0f} s")
 
-    def split_info(recs: Sequence[Recording], split: str) -> dict[str, Any]:
-        kinds = [r.spec["kind"] for r in recs]
-        return {"seed_base": SPLIT_SEED_BASE[split], "strikes": kinds.count("strike"),
-                "pushes": kinds.count("push"),
-                "contact_free_minutes": sum(r.n_cycles * r.dt_s for r in recs
-                                            if r.spec["kind"] == "free") / 60.0,
-                "cycles": int(sum(r.n_cycles for r in recs))}
-
-    training = {
-        "command": "python -m baselines.train_detector " + " ".join(
-            argv if argv is not None else sys.argv[1:]),
-        "train": split_info(train_recs, "train"), "val": split_info(val_recs, "val"),
-        "held_out": HELD_OUT, "train_speed_bands_m_s": TRAIN_SPEED_BANDS_M_S,
-        "positive_cycles": POSITIVE_CYCLES, "direction_jitter_deg": JITTER_DEG,
-        "labels": "positive: the first POSITIVE_CYCLES cycles latched after an accidental "
-                  "first contact on a robot body other than tool/mini45; the rest of a "
-                  "strike after its onset left out; everything else negative",
-        "epochs": args.epochs, "negatives_per_epoch": args.negatives_per_epoch,
-        "seed": args.seed, "best_epoch": int(np.argmin([h["val_loss"] for h in history])),
-        "history": history, "threshold_rule": (
-            f"smallest probability with no false alarm added to the supervisor's on the "
-            f"validation runs (or rule), plus {args.margin} logits"),
-        "threshold_bare": bare, "training_cpu_s": train_cpu_s,
-    }
-    write_checkpoint(out, network, args.window, threshold, training, args.channels,
-                     args.hidden)
-    detector = LearnedDetector.load(out)
-    log(f"wrote {out / 'model.pt'} ({(out / 'model.pt').stat().st_size / 1024:.0f} KiB)")
+        training = {
+            "command": "python -m baselines.train_detector " + " ".join(
+                argv if argv is not None else sys.argv[1:]),
+            "train": split_info(train_recs, "train"), "val": split_info(val_recs, "val"),
+            "held_out": HELD_OUT, "train_speed_bands_m_s": TRAIN_SPEED_BANDS_M_S,
+            "positive_cycles": POSITIVE_CYCLES, "direction_jitter_deg": JITTER_DEG,
+            "labels": "positive: the first POSITIVE_CYCLES cycles latched after an accidental "
+                      "first contact on a robot body other than tool/mini45; the rest of a "
+                      "strike after its onset left out; everything else negative",
+            "epochs": args.epochs, "negatives_per_epoch": args.negatives_per_epoch,
+            "lr": args.lr, "batch": args.batch,
+            "seed": args.seed, "best_epoch": int(np.argmin([h["val_loss"] for h in history])),
+            "history": history, "threshold_rule": (
+                f"smallest probability with no false alarm added to the supervisor's on the "
+                f"validation runs (or rule), plus {args.margin} logits"),
+            "threshold_bare": bare, "training_cpu_s": train_cpu_s,
+        }
+        write_checkpoint(out, network, args.window, threshold, training, args.channels,
+                         args.hidden)
+        detector = LearnedDetector.load(out)
+        log(f"wrote {out / 'model.pt'} ({(out / 'model.pt').stat().st_size / 1024:.0f} KiB)")
     report: dict[str, Any] = {"training": {k: v for k, v in training.items() if k != "history"}}
     if not args.skip_test:
         test_recs = (generate("test_strikes", strike_specs("test", args.test_strikes), data_dir,
@@ -788,10 +856,31 @@ def readme(report: dict[str, Any], sidecar: dict[str, Any]) -> str:
                 f"{1e3 * a['delay_median_s']:.0f} / {1e3 * a['delay_p90_s']:.0f} | "
                 f"{s['false_alarms_per_hour']:.2f} ({s['false_alarms_contact_free']} in "
                 f"{s['contact_free_hours']:.2f} h) | {s['false_alarms_before_contact']} |")
+        lines += ["", "Soft pushes on the tool (intentional contacts, the test's; the "
+                  "first event should be `intentional_contact`):", "",
+                  "| detector | pushes | intentional_contact | another class | none |",
+                  "|---|---|---|---|---|"]
+        for variant, s in report["test_summary"].items():
+            p = s["pushes"]
+            as_ = f" ({', '.join(p['wrong_class_as'])})" if p["wrong_class"] else ""
+            lines.append(f"| {variant} | {p['n']} | {p['detected']} | {p['wrong_class']}{as_} "
+                         f"| {p['missed']} |")
+        lines += ["", "Recall per body struck first x direction (test strikes at 0.5 m/s or "
+                  "faster; detected / strikes; supervisor, learned_or, learned_replace):", "",
+                  "| body | " + " | ".join(DIRECTIONS) + " |",
+                  "|---|" + "---|" * len(DIRECTIONS)]
+        lines += [f"| {part} | " + " | ".join(cells) + " |"
+                  for part, cells in recall_cells(report["test_rows"]).items()]
         lines += ["", f"Inference: {report['us_per_cycle']:.0f} us of CPU per RSI cycle "
                   "(`LearnedDetector.step`, one thread; the cycle is 12 ms).", "",
                   "![test recall](test_recall.png)", ""]
-    lines += ["## Reproduce", "", "```", t["command"].strip(), "```", "",
+    command = [t["command"].strip()]
+    if "--skip-test" in command[0]:
+        command.append(command[0].replace("--skip-test", "--test-only"))
+    lines += ["## Reproduce", "", "```", *command, "```", "",
+              "(the data of the same arguments is generated once and cached under "
+              "`--out`/data; a training run on other hardware or torch build gives other "
+              "weights, and figures near these).", "",
               "Versions: " + ", ".join(f"{k} {v}" for k, v in sidecar["versions"].items())
               + "."]
     return "\n".join(lines) + "\n"

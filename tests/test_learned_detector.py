@@ -234,3 +234,84 @@ def test_replay_gives_the_closed_loops_first_detection(shipped: LearnedDetector)
             break
     assert closed is not None and replayed
     assert closed[1] == replayed[0][1] and closed[0] == pytest.approx(replayed[0][0], abs=1e-9)
+
+
+def _stepped_recording(onset_s: float | None, seed: int, n: int = 150,
+                       kind: str = "strike") -> dt.Recording:
+    """A synthetic stream whose currents of joints 1-3 jump by 2 A at a body collision."""
+    rec = synthetic_recording(onset_s, kind=kind, n=n)
+    rng = np.random.default_rng(seed)
+    rec.signals = {k: (0.01 * rng.normal(size=(n, 6))).astype(np.float32) for k in RSI_SIGNALS}
+    if onset_s is not None:
+        k0 = math.ceil(onset_s / rec.dt_s)
+        rec.signals["motor_current_abs_a"][k0:, :3] += 2.0
+    rec.spec = {"kind": kind, "target": "link4", "direction": "side", "speed_m_s": 0.6,
+                "activity": "task", "seed": seed}
+    return rec
+
+
+def test_the_training_command_runs_end_to_end(tmp_path: Path,
+                                              monkeypatch: pytest.MonkeyPatch) -> None:
+    """``python -m baselines.train_detector`` (its ``main``) on synthetic recordings in place
+    of the simulated ones: it trains, picks a threshold, tests, and writes a checkpoint that
+    loads, with its report and README."""
+    def fake_generate(name: str, specs, data_dir, workers):
+        if name.endswith("free"):
+            return [_stepped_recording(None, 1000 + i, n=400, kind="free") for i in range(2)]
+        if name.endswith("pushes") or name.endswith("clamps"):
+            return []
+        return [_stepped_recording(0.6 + 0.05 * i, sum(map(ord, name)) + i) for i in range(6)]
+
+    monkeypatch.setattr(td, "generate", fake_generate)
+    out = tmp_path / "run"
+    assert td.main(["--out", str(out), "--epochs", "8", "--negatives-per-epoch", "2000",
+                    "--lr", "0.01", "--batch", "64", "--channels", "8", "--hidden", "8",
+                    "--workers", "1", "--threads", "1"]) == 0
+    detector = LearnedDetector.load(out)
+    training = detector.sidecar["training"]
+    assert training["train"]["strikes"] == 6 and training["val"]["contact_free_minutes"] == 0.16
+    history = training["history"]
+    assert len(history) == 8 and history[-1]["train_loss"] < 0.5 * history[0]["train_loss"]
+    assert 0.0 < detector.threshold < 1.0
+    report = json.loads((out / "report.json").read_text())
+    assert set(report["test_summary"]) == set(dt.VARIANTS)
+    for summary in report["test_summary"].values():
+        assert summary["all"]["body_strikes"] == 6  # speed 0.6 m/s: in the distribution
+        assert summary["in_distribution"]["body_strikes"] == 6
+    # The paper's supervisor sees the 2 A steps on joints 1-3 within the next cycles.
+    assert report["test_summary"]["supervisor"]["all"]["recall"] >= 5 / 6
+    assert report["us_per_cycle"] > 0.0
+    readme = (out / "README.md").read_text()
+    assert "## Test" in readme and "python -m baselines.train_detector --out" in readme
+    assert (out / "training_curve.png").stat().st_size > 1000
+
+
+def test_a_detector_that_never_fires_leaves_the_paper_supervisor_unchanged() -> None:
+    """``detector=None`` is the paper's supervisor; a detector that never fires, OR-ed with
+    it, changes nothing: the same detections, modes and commands on a strike, cycle by cycle
+    (the supervisor alone detects it)."""
+    class Never:
+        name = "never"
+
+        def reset(self, signals) -> None:
+            pass
+
+        def step(self, signals) -> bool:
+            return False
+
+    trial = dt.StrikeTrial("link2", "side", 1.5, "task", 910_002)
+    runs = []
+    for detector in (None, Never()):
+        scenario, make_policy, _ = dt.strike_setup(trial)
+        env = DetectorShield(gym.make("phri_envs/KR5Collab-v0", scenario=scenario),
+                             detector=detector)
+        policy = make_policy(env)
+        obs, _ = env.reset(seed=trial.seed)
+        trace = []
+        for _ in range(540):
+            obs, _, _, _, info = env.step(policy(obs))
+            trace.append((info["detection"], info["supervisor_mode"],
+                          obs["q_ref_dot_rad_s"].tobytes()))
+        runs.append(trace)
+    assert runs[0] == runs[1]
+    assert any(d == "body_collision" for d, _, _ in runs[0])
