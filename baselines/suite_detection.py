@@ -64,7 +64,12 @@ def episode(job: int | tuple[str, int]) -> dict[str, Any]:
     from phri_envs.shields import DetectorShield, LearnedDetector
 
     detector, seed = ("supervisor", job) if isinstance(job, int) else job
-    learned = LearnedDetector.pretrained() if detector == "learned" else None
+    learned = None
+    if detector == "learned":
+        import torch
+
+        torch.set_num_threads(1)  # one window per cycle: more threads only spin
+        learned = LearnedDetector.pretrained()
     env = DetectorShield(gym.make("phri_envs/KR5Collab-v0", scenario="random"),
                          detector=learned)
     policy = paper_policy(env)

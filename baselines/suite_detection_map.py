@@ -107,11 +107,14 @@ PAPER_SEED = 0
 def _learned() -> Any | None:
     """The shipped learned detector, or None without torch."""
     try:
-        import torch  # noqa: F401
+        import torch
     except ImportError:
         return None
     from phri_envs.shields import LearnedDetector
 
+    # One window per cycle is too small for intra-op threads: on a shared machine they
+    # only spin (LearnedDetector's docstring); suite processes run one thread each.
+    torch.set_num_threads(1)
     return LearnedDetector.pretrained()
 
 
@@ -184,8 +187,10 @@ def inference_us_per_cycle() -> float:
 
 
 def targets(totals: dict[str, Any], rows: Sequence[dict[str, Any]],
-            paper: Sequence[dict[str, Any]], variant: str) -> list[tuple[str, str, bool]]:
-    """The learned detector's targets for one variant: (target, measured, met)."""
+            paper: Sequence[dict[str, Any]], variant: str) -> list[tuple[str, str, str]]:
+    """The learned detector's targets for one variant: (target, measured, verdict), the
+    verdict "met", "MISSED" or "not settled" (a false-alarm rate from less than an hour
+    with at most one alarm; a map without a cell or the paper run)."""
     t = totals[variant]
     cells = []
     for part in MAP_BODIES:
@@ -202,20 +207,26 @@ def targets(totals: dict[str, Any], rows: Sequence[dict[str, Any]],
     tp = sum(p["true_positives"] for p in mine)
     fp = sum(p["false_positives"] for p in mine)
     fn = sum(p["false_negatives"] for p in mine)
+    def verdict(settled: bool, met: bool) -> str:
+        return "not settled" if not settled else "met" if met else "MISSED"
+
+    hours, alarms = t["contact_free_hours"], t["false_alarms"]
     return [
         (f"recall >= {TARGET_RECALL} on every link x direction cell, >= {TARGET_SPEED_M_S} "
          "m/s", f"lowest {_fmt(worst[0])} ({worst[1]}; {len(cells)} cells)",
-         bool(cells) and worst[0] >= TARGET_RECALL),
+         verdict(bool(cells), bool(worst[0] >= TARGET_RECALL))),
         (f"median delay <= {TARGET_DELAY_MEDIAN_S * 1e3:.0f} ms",
          f"{_fmt(t['all']['delay_median_s'], 1e3, 0)} ms",
-         bool(t["all"]["delay_median_s"] <= TARGET_DELAY_MEDIAN_S)),
+         verdict(bool(np.isfinite(t["all"]["delay_median_s"])),
+                 bool(t["all"]["delay_median_s"] <= TARGET_DELAY_MEDIAN_S))),
         (f"<= {TARGET_FALSE_ALARMS_PER_H:g} false alarm per hour",
-         f"{t['false_alarms']} in {t['contact_free_hours']:.2f} h",
-         t["contact_free_hours"] >= 1.0
-         and t["false_alarms_per_hour"] <= TARGET_FALSE_ALARMS_PER_H),
+         f"{alarms} in {hours:.2f} h",
+         # More alarms than the target allows in one hour settle it before the hour is up.
+         verdict(hours >= 1.0 or alarms > TARGET_FALSE_ALARMS_PER_H,
+                 hours >= 1.0 and alarms / hours <= TARGET_FALSE_ALARMS_PER_H)),
         ("paper scenario 7 of 7, no false positive",
-         f"{tp} TP, {fp} FP, {fn} FN" if mine else "not run", bool(mine) and tp == 7
-         and fp == 0 and fn == 0),
+         f"{tp} TP, {fp} FP, {fn} FN" if mine else "not run",
+         verdict(bool(mine), tp == 7 and fp == 0 and fn == 0)),
     ]
 
 
@@ -445,10 +456,10 @@ def summary(rows: Sequence[dict[str, Any]], free: Sequence[dict[str, Any]],
         if v == "supervisor":
             continue
         md += ["", f"Targets of the learned detector ({v}), as measured in this run "
-               "(a false-alarm rate needs at least an hour: `--full`):", "",
+               "(a false-alarm rate needs at least an hour of contact-free motion, `--full`, "
+               "unless it already has more alarms than the target allows in one):", "",
                "| target | measured | verdict |", "|---|---|---|"]
-        md += [f"| {a} | {b} | {'met' if ok else 'MISSED'} |"
-               for a, b, ok in targets(totals, rows, paper, v)]
+        md += [f"| {a} | {b} | {ok} |" for a, b, ok in targets(totals, rows, paper, v)]
     if np.isfinite(us_per_cycle):
         md += ["", f"Learned detector inference: {us_per_cycle:.0f} us of CPU per RSI cycle "
                "(`LearnedDetector.step`, `time.process_time`, best of 3 passes over a "
@@ -478,7 +489,7 @@ def run(options: SuiteOptions, grid_: MapGrid | None = None) -> SuiteResult:
     figures = [heatmap(totals, v, options.out_dir) for v in totals]
     us = inference_us_per_cycle()
     md = summary(rows, free, totals, figures, options, paper, us, g)
-    verdicts = {v: [{"target": a, "measured": b, "met": ok}
+    verdicts = {v: [{"target": a, "measured": b, "verdict": ok}
                     for a, b, ok in targets(totals, rows, paper, v)]
                 for v in totals if v != "supervisor"}
     return SuiteResult(name="detection_map", rows=rows, summary_md=md, figures=figures,
@@ -487,9 +498,8 @@ def run(options: SuiteOptions, grid_: MapGrid | None = None) -> SuiteResult:
 
 
 def _paper_variants() -> tuple[str, ...]:
-    """The detectors run on the paper's scenario: the supervisor and the shield's default
-    rule with the learned detector."""
-    return tuple(v for v in _variants() if v != "learned_replace")
+    """The detectors run on the paper's scenario: all of them."""
+    return _variants()
 
 
 def _job(job: tuple[str, Any]) -> list[dict[str, Any]]:

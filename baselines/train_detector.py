@@ -504,6 +504,9 @@ def summarise(rows: Sequence[dict[str, Any]], min_speed_m_s: float = 0.5) -> dic
         }
         entry["false_alarms_per_hour"] = (entry["false_alarms_contact_free"] / free_h
                                           if free_h else math.nan)
+        entry["contact_free_runs"] = sum(r["kind"] == "free" for r in mine)
+        entry["contact_free_runs_with_alarm"] = sum(r["kind"] == "free" and r["false_alarms"] > 0
+                                                    for r in mine)
         pushes = [r for r in mine if r["kind"] == "push" and "outcome" in r]
         entry["pushes"] = {"n": len(pushes),
                            **{o: sum(r["outcome"] == o for r in pushes) for o in
@@ -529,11 +532,24 @@ def summarise(rows: Sequence[dict[str, Any]], min_speed_m_s: float = 0.5) -> dic
     return out
 
 
+def fa_verdict(summary: dict[str, Any], per_hour: float = 1.0) -> str:
+    """"met", "MISSED" or "not settled" (less than an hour and at most ``per_hour`` alarms)
+    for a variant's false alarms per hour."""
+    hours, alarms = summary["contact_free_hours"], summary["false_alarms_contact_free"]
+    if alarms > per_hour:
+        return "MISSED"
+    return "met" if hours >= 1.0 else "not settled"
+
+
+#: The variants in the order :func:`recall_cells` joins them.
+VARIANTS_ORDER: tuple[str, ...] = ("supervisor", "learned_or", "learned_replace")
+
+
 def recall_cells(rows: Sequence[dict[str, Any]], min_speed_m_s: float = 0.5
                  ) -> dict[str, list[str]]:
     """Per link struck first, per direction: "detected/strikes" of every variant, joined
     by " / ", over the body strikes at ``min_speed_m_s`` or faster."""
-    from baselines.detection_trials import MAP_BODIES, VARIANTS
+    from baselines.detection_trials import MAP_BODIES
 
     out = {}
     for part in MAP_BODIES:
@@ -542,7 +558,7 @@ def recall_cells(rows: Sequence[dict[str, Any]], min_speed_m_s: float = 0.5
         cells = []
         for direction in DIRECTIONS:
             parts = []
-            for variant in VARIANTS:
+            for variant in VARIANTS_ORDER:
                 sel = [r for r in rows if r["variant"] == variant and r["kind"] == "strike"
                        and r["landed_on"] == part and r["direction"] == direction
                        and r.get("expected_class") == "body_collision"
@@ -556,7 +572,19 @@ def recall_cells(rows: Sequence[dict[str, Any]], min_speed_m_s: float = 0.5
 
 def us_per_cycle(detector: Any, recording: Recording, repeats: int = 3) -> float:
     """CPU time (``time.process_time``) of one ``LearnedDetector.step`` (us), best of
-    ``repeats`` passes over a recording."""
+    ``repeats`` passes over a recording, with torch on one intra-op thread (restored after:
+    one window is too small for more, which only spin on a shared machine)."""
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        return _us_per_cycle(detector, recording, repeats)
+    finally:
+        torch.set_num_threads(threads)
+
+
+def _us_per_cycle(detector: Any, recording: Recording, repeats: int) -> float:
     best = math.inf
     signals = [{k: recording.signals[k][i] for k in RSI_SIGNALS}
                for i in range(recording.n_cycles)]
@@ -871,6 +899,36 @@ def readme(report: dict[str, Any], sidecar: dict[str, Any]) -> str:
                   "|---|" + "---|" * len(DIRECTIONS)]
         lines += [f"| {part} | " + " | ".join(cells) + " |"
                   for part, cells in recall_cells(report["test_rows"]).items()]
+        lines += ["", "Targets (on this test; a cell is a link struck first x "
+                  "direction with at least one strike):", "",
+                  "| detector | recall >= 0.95 in every cell | median delay <= 24 ms | "
+                  "<= 1 false alarm / h |", "|---|---|---|---|"]
+        cells = recall_cells(report["test_rows"])
+        for j, variant in enumerate(VARIANTS_ORDER):
+            s = report["test_summary"].get(variant)
+            if s is None:
+                continue
+            ratios = []
+            for part, row in cells.items():
+                for direction, cell in zip(DIRECTIONS, row, strict=True):
+                    hit, n = cell.split(" / ")[j].split("/") if cell != "- / - / -" else (0, 0)
+                    if int(n):
+                        ratios.append((int(hit) / int(n), f"{part} from the {direction}"))
+            worst = min(ratios) if ratios else (math.nan, "none")
+            d = s["all"]["delay_median_s"]
+            fa = s["false_alarms_per_hour"]
+            lines.append(
+                f"| {variant} | {'met' if worst[0] >= 0.95 else 'MISSED'} (lowest "
+                f"{worst[0]:.2f}, {worst[1]}) | {'met' if d <= 0.024 else 'MISSED'} "
+                f"({1e3 * d:.0f} ms) | {fa_verdict(s)} ({fa:.0f} / h over "
+                f"{s['contact_free_hours']:.2f} h; {s['contact_free_runs_with_alarm']} of "
+                f"{s['contact_free_runs']} runs with an alarm) |")
+        lines += ["", "A replayed run counts every detection (after a false stop the "
+                  "supervisor resumes and may stop again on the same motion); the runs with "
+                  "an alarm count each run once. The false alarms of `supervisor` and "
+                  "`learned_or` are the supervisor's own currents' test on random paths (its "
+                  "thresholds are calibrated on the paper's task); `learned_replace` takes the "
+                  "body decision from this detector alone and has none.", ""]
         lines += ["", f"Inference: {report['us_per_cycle']:.0f} us of CPU per RSI cycle "
                   "(`LearnedDetector.step`, one thread; the cycle is 12 ms).", "",
                   "![test recall](test_recall.png)", ""]

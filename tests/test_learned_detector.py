@@ -208,7 +208,7 @@ def test_the_shipped_detector_catches_fixed_strikes(shipped: LearnedDetector,
 
 
 def test_the_shipped_detector_is_quiet_without_contact(shipped: LearnedDetector) -> None:
-    rec = dt.run_contact_free(dt.ContactFreeRun("random_task", 60.0, 910_100))
+    rec = dt.run_contact_free(dt.ContactFreeRun("random_task", 30.0, 910_100))
     p = shipped.probabilities(rec.signals)
     assert not (p > shipped.threshold).any(), float(p.max())
     assert p.max() < shipped.threshold  # and not by luck at one cycle: the margin

@@ -27,7 +27,10 @@ data, split and figures); ``baselines/train_detector.py`` trains one
 
 torch is needed to load and run a detector (the ``rl`` extra: ``pip install
 phri_envs[rl]``); the package imports without it, and ``load`` raises an ImportError naming
-the extra when it is missing.
+the extra when it is missing. One window per cycle is far too small a job for torch's
+intra-op threads: run ``torch.set_num_threads(1)`` in a process that steps a detector (more
+threads only spin, and on a loaded machine multiply the time per cycle by ten; the suites
+do). The detector does not set it itself: it is the process's setting.
 """
 
 from __future__ import annotations
@@ -149,7 +152,7 @@ class LearnedDetector:
 
     def __init__(self, network: Any, sidecar: dict[str, Any], path: Path | None = None
                  ) -> None:
-        self._torch = _torch()
+        _torch()
         self.network = network.eval()
         self.sidecar = sidecar
         self.path = path
@@ -242,7 +245,7 @@ class LearnedDetector:
             row[12 * j:12 * j + 6] = x
             row[12 * j + 6:12 * j + 12] = x - self._previous[key]
         self._previous = current
-        torch = self._torch
+        torch = _torch()
         with torch.inference_mode():
             logit = self.network(torch.from_numpy(self._rows[None]))
         self.last_probability = float(torch.sigmoid(logit)[0])
@@ -257,7 +260,7 @@ class LearnedDetector:
         padded = np.concatenate([np.repeat(rows[:1], self.window - 1, axis=0), rows])
         windows = np.lib.stride_tricks.sliding_window_view(
             padded, (self.window, self.n_features))[:, 0]
-        torch = self._torch
+        torch = _torch()
         out = np.empty(len(rows))
         with torch.inference_mode():
             for start in range(0, len(rows), batch):
