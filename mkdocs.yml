@@ -41,6 +41,7 @@ nav:
   - Shields around your policy: shields.md
   - Reproductions: reproductions.md
   - Benchmark (phri-bench): benchmark.md
+  - Benchmark your own controller: plugins.md
   - Training an adversary: adversary.md
   - Red-teaming by search: redteam.md
   - Adding a robot or a scenario: extending.md

@@ -72,10 +72,13 @@ PAPER: tuple[tuple[str, str, str, float | None, float | None], ...] = (
 )
 
 
-def _make(variant: str, sensing: str) -> tuple[gym.Env, Any]:
-    """The env (shielded for ``shield``) and the policy of one variant."""
+def _make(variant: str, sensing: str, system: Any = None) -> tuple[gym.Env, Any]:
+    """The env (shielded for ``shield``) and the policy of one variant, or what ``system``
+    (``env -> (env, policy)``) makes of the env."""
     env: gym.Env = gym.make("phri_envs/LWR4Energy-v0", scenario="paper",
                             distance_sensing=sensing)
+    if system is not None:
+        return system(env)
     base = env.unwrapped
     if variant == "shield":
         env = EnergyShield(env)
@@ -84,13 +87,18 @@ def _make(variant: str, sensing: str) -> tuple[gym.Env, Any]:
     return env, policy
 
 
-def run_variant(variant: str, seed: int = 0, sensing: str = "oracle") -> dict[str, Any]:
-    """One episode of the "paper" scenario: per-step signals and the episode's summary."""
-    if variant not in VARIANTS:
+def run_variant(variant: str, seed: int = 0, sensing: str = "oracle", system: Any = None
+                ) -> dict[str, Any]:
+    """One episode of the "paper" scenario: per-step signals and the episode's summary.
+
+    ``system``: a controller factory (``env -> (env, policy)``, ``phri_envs.bench.controllers``)
+    run instead of a variant's; ``variant`` then only names the run.
+    """
+    if variant not in VARIANTS and system is None:
         raise ValueError(f"variant: unknown {variant!r}; valid choices: {VARIANTS}")
     if sensing not in SENSING:
         raise ValueError(f"sensing: unknown {sensing!r}; valid choices: {SENSING}")
-    env, policy = _make(variant, sensing)
+    env, policy = _make(variant, sensing, system)
     base = env.unwrapped
     model, data = base.model, base.data
     params = EnergyQPParams()
@@ -120,8 +128,8 @@ def run_variant(variant: str, seed: int = 0, sensing: str = "oracle") -> dict[st
         log["tracking_error_m"].append(-float(reward))
         log["ee_speed_m_s"].append(float(np.linalg.norm(jac @ data.qvel)))
         log["q_dot0_rad_s"].append(float(obs["q_dot_rad_s"][0]))
-        log["status"].append(str(info.get("shield_qp_status",
-                                          getattr(policy.last_result, "status", "optimal"))))
+        log["status"].append(str(info.get("shield_qp_status", getattr(
+            getattr(policy, "last_result", None), "status", "optimal"))))
         log["tau_nm"].append(data.ctrl[actuators].copy())
         if terminated or truncated:
             break

@@ -26,6 +26,15 @@ Ground truth from ``phri_envs.metrics``; the controllers see only the sensed dis
 
 Quick: 6 seeds (12 episodes, about 25 s of one core); full: every seed of ``options.seeds``
 with oracle and depth sensing. Episodes run in ``options.workers`` processes.
+
+Controllers (``phri_envs.bench.controllers``): ``shield`` is the run of a controller; ``paper``
+is ``EnergyShield`` + ``paper_policy`` above, and every other controller of the run that
+applies to the LWR4 gets its own ``shield`` run of each approach (same scenario, same seed),
+beside the one ``free`` run (the paper's policy without constraints, the baseline every
+controller is compared with; its rows have ``controller`` "paper"). Tables and plots get a
+row, column or colour per controller, ``paper`` first. ``data["controllers"][name]``:
+``events`` and ``aggregate`` (keys ``"<sensing>/<variant>"``); the free run's are
+``paper``'s.
 """
 
 from __future__ import annotations
@@ -36,13 +45,16 @@ from typing import Any
 
 import numpy as np
 
-from phri_envs.bench.parallel import parallel_map
+from phri_envs.bench import controllers as bench_controllers
+from phri_envs.bench.controllers import PAPER, Controller, run_jobs
 from phri_envs.bench.suite import SuiteOptions, SuiteResult
 from phri_envs.robots.registry import LWR4
 
 #: Seeds of the quick run.
 QUICK_SEEDS = 6
 VARIANTS: tuple[str, ...] = ("free", "shield")
+#: The robots this suite runs controllers on (``phri_envs.bench.suite``).
+ROBOTS = ("lwr4",)
 #: The energy paper's figures (Sec. 4): dissipated at impact without and with the constraints.
 PAPER_DISSIPATED_J = {"free": 2.0, "shield": 0.02}
 #: Half-length of the env's A-B path (m) along world y, about the path's midpoint (the
@@ -86,42 +98,51 @@ def random_approach(seed: int) -> tuple[Any, dict[str, Any]]:
     return scenario, described
 
 
-def run_episode(job: tuple[int, str, str]) -> dict[str, Any]:
-    """One (seed, variant, sensing) episode: its row and its contact events."""
+def free(env: Any) -> tuple[Any, Any]:
+    """The ``free`` run's system: ``paper_policy`` without constraints (a controller
+    factory, ``phri_envs.bench.controllers``)."""
+    from phri_envs.control.paper_policies import paper_policy
+
+    return env, paper_policy(env)
+
+
+#: The free run (module docstring), reported under ``paper``.
+FREE = Controller("paper", "baselines.suite_energy:free", builtin=True)
+
+
+def run_episode(job: tuple[Controller, int, str, str]) -> dict[str, Any]:
+    """One (controller, seed, variant, sensing) episode: its row and its contact events."""
     import gymnasium as gym
 
     import phri_envs  # noqa: F401
     from phri_envs.control.energy_qp import EnergyQPParams, kinetic_energy_limit_j
-    from phri_envs.control.paper_policies import paper_policy
-    from phri_envs.shields import EnergyShield
 
-    seed, variant, sensing = job
+    controller, seed, variant, sensing = job
     scenario, described = random_approach(seed)
-    env = gym.make("phri_envs/LWR4Energy-v0", scenario=scenario, distance_sensing=sensing)
-    if variant == "shield":
-        env = EnergyShield(env)
-    policy = paper_policy(env)
     params = EnergyQPParams()
-    obs, info = env.reset(seed=seed)
-    worst_ratio, braking, steps = 0.0, 0, 0
-    while True:
-        sensed = float(obs["human_distance_m"][0])
-        seen = bool(np.linalg.norm(obs["human_direction"]) > 0.5)
-        obs, _, terminated, truncated, info = env.step(policy(obs))
-        steps += 1
-        braking += info.get("shield_qp_status", "optimal") != "optimal"
+    tally = {"worst_ratio": 0.0, "braking": 0}
+
+    def on_step(acted_on: dict[str, Any], info: dict[str, Any]) -> None:
+        sensed = float(acted_on["human_distance_m"][0])
+        seen = bool(np.linalg.norm(acted_on["human_direction"]) > 0.5)
+        tally["braking"] += info.get("shield_qp_status", "optimal") != "optimal"
         if seen and info["kinetic_energy_j"] > 0:
             ratio = info["kinetic_energy_j"] / kinetic_energy_limit_j(sensed, params)
-            worst_ratio = max(worst_ratio, ratio)
-        if terminated or truncated:
-            break
-    env.close()
+            tally["worst_ratio"] = max(tally["worst_ratio"], ratio)
+
+    run = bench_controllers.run_episode(
+        FREE if variant == "free" else controller,
+        lambda: gym.make("phri_envs/LWR4Energy-v0", scenario=scenario, distance_sensing=sensing),
+        seed, on_step=on_step)
+    info, steps = run.info, run.steps
+    worst_ratio, braking = tally["worst_ratio"], tally["braking"]
     m = info["episode_metrics"]
     events = [{"seed": seed, "variant": variant, "sensing": sensing, "region": e["region"],
                "robot_body": e["robot_body"], "peak_force_n": e["peak_force_n"],
                "peak_iso_force_ratio": e["peak_iso_force_ratio"],
                "dissipated_energy_j": e["dissipated_energy_j"]} for e in m["events"]]
-    row = {"seed": seed, "variant": variant, "sensing": sensing, **described,
+    row = {"controller": controller.name, "seed": seed, "variant": variant,
+           "sensing": sensing, **described,
            "n_contact_events": m["n_contact_events"],
            "peak_dissipated_energy_j": m["peak_dissipated_energy_j"],
            "total_dissipated_energy_j": m["total_dissipated_energy_j"],
@@ -147,10 +168,21 @@ def _fmt(x: float) -> str:
     return "-" if not math.isfinite(x) else (f"{x:.3g}" if abs(x) < 100 else f"{x:.0f}")
 
 
-def summarise(rows: list[dict[str, Any]], events: list[dict[str, Any]]) -> tuple[str, dict]:
-    """The Markdown section and the aggregate numbers."""
+def systems(rows: list[dict[str, Any]]) -> list[tuple[str, str]]:
+    """The (controller, variant) pairs of the rows, in their order: ``("paper", "free")``,
+    ``("paper", "shield")``, then each other controller's ``shield``."""
+    return list(dict.fromkeys((r["controller"], r["variant"]) for r in rows))
+
+
+def summarise(rows: list[dict[str, Any]], events: list[dict[str, Any]]
+              ) -> tuple[str, dict[str, dict[str, Any]]]:
+    """The Markdown section and the aggregate numbers per controller (``events`` with their
+    ``controller``)."""
     sensings = sorted({r["sensing"] for r in rows}, key=["oracle", "depth"].index)
     seeds = sorted({r["seed"] for r in rows})
+    runs = systems(rows)
+    several = len({c for c, _ in runs}) > 1
+    label = {(c, v): (v if not several else "free" if v == "free" else c) for c, v in runs}
     md = ["## energy: the LWR4 with and without the energy constraints", "",
           f"{len(seeds)} random approaches (seeds {seeds[0]}-{seeds[-1]}; `baselines."
           "suite_energy`), each run without (`free`) and with (`shield`) the constraints, "
@@ -162,39 +194,49 @@ def summarise(rows: list[dict[str, Any]], events: list[dict[str, Any]]) -> tuple
           "paper (J) | peak impact force (N) med / p90 / max | peak ISO ratio med / max | "
           "E_c over limit, max | braking steps |",
           "|---|---|---|---|---|---|---|---|---|"]
-    aggregate: dict[str, Any] = {}
+    if several:
+        others = ", ".join(f"`{c}`" for c, _ in runs[2:])
+        md[2] = md[2].replace(" the constraints, both driven", " the constraints (`paper`: "
+                              f"`EnergyShield`), and under {others}, all driven", 1).replace(
+            "both driven by `paper_policy`", "the paper's driven by `paper_policy`")
+        md[4] = md[4].replace("| variant |", "| controller |", 1)
+    aggregate: dict[str, dict[str, Any]] = {}
     for sensing in sensings:
-        for variant in VARIANTS:
-            sel = [r for r in rows if r["sensing"] == sensing and r["variant"] == variant]
+        for controller, variant in runs:
+            sel = [r for r in rows if r["sensing"] == sensing and r["variant"] == variant
+                   and r["controller"] == controller]
             touched = [r for r in sel if r["n_contact_events"] > 0]
             diss = _stats([r["peak_dissipated_energy_j"] for r in sel])  # 0 J: no contact
             force = _stats([r["peak_impact_force_n"] for r in touched])
             iso = _stats([r["peak_iso_force_ratio"] for r in touched])
             over = max((r["max_kinetic_energy_over_limit"] for r in sel), default=math.nan)
             braking = sum(r["braking_steps"] for r in sel)
-            aggregate[f"{sensing}/{variant}"] = {"dissipated_j": diss, "impact_force_n": force,
-                                                 "iso_ratio": iso, "energy_over_limit": over,
-                                                 "with_contact": len(touched)}
-            md.append(f"| {sensing} | {variant} | {len(touched)} / {len(sel)} | "
-                      f"{' / '.join(_fmt(x) for x in diss)} | "
+            aggregate.setdefault(controller, {})[f"{sensing}/{variant}"] = {
+                "dissipated_j": diss, "impact_force_n": force, "iso_ratio": iso,
+                "energy_over_limit": over, "with_contact": len(touched)}
+            md.append(f"| {sensing} | {label[controller, variant]} | {len(touched)} / "
+                      f"{len(sel)} | {' / '.join(_fmt(x) for x in diss)} | "
                       f"{PAPER_DISSIPATED_J[variant]:g} | "
                       f"{' / '.join(_fmt(x) for x in force)} | {_fmt(iso[0])} / "
                       f"{_fmt(iso[2])} | {_fmt(over)} | {braking} |")
     md += ["", "ISO/TS 15066 force ratio (peak force over the region's limit) of every contact "
            "event, per body region:", "",
-           "| sensing | region | free: events, ratio med / max | shield: events, ratio med / "
-           "max |", "|---|---|---|---|"]
+           "| sensing | region | " + " | ".join(f"{label[run]}: events, ratio med / max"
+                                             for run in runs) + " |",
+           "|---|---|" + "---|" * len(runs)]
     for sensing in sensings:
         regions = sorted({e["region"] for e in events if e["sensing"] == sensing})
         for region in regions:
             cells = []
-            for variant in VARIANTS:
+            for controller, variant in runs:
                 ratios = [e["peak_iso_force_ratio"] for e in events if e["region"] == region
-                          and e["variant"] == variant and e["sensing"] == sensing]
+                          and e["variant"] == variant and e["sensing"] == sensing
+                          and e["controller"] == controller]
                 med, _, top = _stats(ratios)
                 cells.append(f"{len(ratios)}, {_fmt(med)} / {_fmt(top)}")
-            md.append(f"| {sensing} | {region} | {cells[0]} | {cells[1]} |")
-    md += ["", *notes(rows, aggregate)]
+            md.append(f"| {sensing} | {region} | " + " | ".join(cells) + " |")
+    paper_rows = [r for r in rows if r["controller"] == PAPER.name]
+    md += ["", *notes(paper_rows, aggregate[PAPER.name])]
     return "\n".join(md), aggregate
 
 
@@ -239,38 +281,49 @@ def notes(rows: list[dict[str, Any]], aggregate: dict[str, Any]) -> list[str]:
 
 def plot(rows: list[dict[str, Any]], events: list[dict[str, Any]], out_dir: Path
          ) -> list[Path]:
-    """Dissipated energy per approach, free against shield, and ISO ratios per region."""
+    """Dissipated energy per approach, free against each controller, and ISO ratios per
+    region."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    runs = systems(rows)
+    controllers = [c for c, v in runs if v != "free"]
+    several = len(controllers) > 1
     paths = []
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
-    for sensing, marker in (("oracle", "o"), ("depth", "s")):
-        pairs = {}
-        for r in rows:
-            if r["sensing"] == sensing:
-                pairs.setdefault(r["seed"], {})[r["variant"]] = r["peak_dissipated_energy_j"]
-        xy = np.array([(p["free"], p["shield"]) for p in pairs.values()
-                       if "free" in p and "shield" in p])
-        if xy.size:
-            axes[0].scatter(xy[:, 0], xy[:, 1], marker=marker, label=sensing)
+    for controller in controllers:
+        for sensing, marker in (("oracle", "o"), ("depth", "s")):
+            pairs: dict[int, dict[str, float]] = {}
+            for r in rows:
+                if r["sensing"] == sensing and (r["variant"] == "free"
+                                                or r["controller"] == controller):
+                    pairs.setdefault(r["seed"], {})[r["variant"]] = r["peak_dissipated_energy_j"]
+            xy = np.array([(p["free"], p["shield"]) for p in pairs.values()
+                           if "free" in p and "shield" in p])
+            if xy.size:
+                axes[0].scatter(xy[:, 0], xy[:, 1], marker=marker,
+                                label=f"{controller}, {sensing}" if several else sensing)
     axes[0].axhline(0.02, color="r", ls="--", label="E_c_safe = 0.02 J")
     axes[0].plot([1e-4, 3], [1e-4, 3], "k:", lw=0.8, label="equal")
     axes[0].set_xscale("symlog", linthresh=1e-3)
     axes[0].set_yscale("symlog", linthresh=1e-3)
     axes[0].set_xlabel("dissipated without the constraints (J)")
-    axes[0].set_ylabel("dissipated with EnergyShield (J)")
+    axes[0].set_ylabel("dissipated with EnergyShield (J)" if not several
+                       else "dissipated under each controller (J)")
     axes[0].set_title("largest impact of each approach")
     axes[0].legend(fontsize=8)
     regions = sorted({e["region"] for e in events})
-    width = 0.38
-    for k, variant in enumerate(VARIANTS):
+    width = 0.76 / len(runs)
+    for k, (controller, variant) in enumerate(runs):
         top = [max((e["peak_iso_force_ratio"] for e in events
-                    if e["region"] == region and e["variant"] == variant), default=0.0)
+                    if e["region"] == region and e["variant"] == variant
+                    and e["controller"] == controller), default=0.0)
                for region in regions]
-        axes[1].bar(np.arange(len(regions)) + (k - 0.5) * width, top, width, label=variant)
+        axes[1].bar(np.arange(len(regions)) + (k - (len(runs) - 1) / 2) * width, top, width,
+                    label=variant if not several else "free" if variant == "free"
+                    else controller)
     axes[1].axhline(1.0, color="r", ls="--", label="ISO/TS 15066 limit")
     axes[1].set_xticks(np.arange(len(regions)), regions, rotation=30, ha="right", fontsize=8)
     axes[1].set_ylabel("max peak force / limit")
@@ -289,15 +342,21 @@ def run(options: SuiteOptions) -> SuiteResult:
     if options.quick:
         seeds = seeds[:QUICK_SEEDS]
     sensings = ("oracle",) if options.quick else ("oracle", "depth")
-    jobs = [(seed, variant, sensing) for sensing in sensings for seed in seeds
-            for variant in VARIANTS]
-    results = parallel_map(run_episode, jobs, max(1, options.workers), desc="energy")
+    controllers = options.controllers_for("lwr4")
+    jobs = [(controller, seed, variant, sensing) for sensing in sensings for seed in seeds
+            for controller, variant in [(PAPER, "free"), *((c, "shield") for c in controllers)]]
+    done = run_jobs(run_episode, jobs, max(1, options.workers), desc="energy", suite="energy")
+    results = done.ok()
     rows = [r["row"] for r in results]
-    events = [e for r in results for e in r["events"]]
+    events = [{"controller": r["row"]["controller"], **e} for r in results for e in r["events"]]
     summary_md, aggregate = summarise(rows, events)
     figures = plot(rows, events, options.out_dir)
     summary_md += "\n\n" + "\n".join(f"![{p.stem}]({Path(options.out_dir).name}/{p.name})"
                                      for p in figures)
+    per_controller = {
+        name: {"events": [{k: v for k, v in e.items() if k != "controller"} for e in events
+                          if e["controller"] == name], "aggregate": aggregate[name]}
+        for name in aggregate}
     return SuiteResult(name="energy", rows=rows, summary_md=summary_md, figures=figures,
-                       data={"events": events, "aggregate": aggregate,
-                             "sensings": list(sensings), "seeds": list(seeds)})
+                       data={"sensings": list(sensings), "seeds": list(seeds),
+                             "controllers": per_controller})

@@ -36,8 +36,18 @@ cut at 9 s (the hand blocks the path at 7 s). Full mode: every seed, KR5 on ``so
 ``ee_hit``, ``clamp``, ``link_hit``, ``collab_and_body_hit`` and ``random``; LWR4 on
 ``paper``, ``approach`` and ``random``; whole episodes.
 
-Rows: one per (robot, condition, scenario, seed), KR5 and LWR4 columns side by side (NaN
-where they do not apply).
+Controllers (``phri_envs.bench.controllers``): every controller of the run plays every
+condition, scenario and seed of the robots it applies to, the faults injected below it as
+below the papers' shields (``paper`` is the two systems above). KR5 controllers are scored
+from their own ``info["detection"]`` (``metrics.detection_scoring.EpisodeDetections``), LWR4
+ones from the ground truth (the limit of eqs. (9)-(10) with the energy paper's parameters for
+every controller); ``qp_solver_failure`` applies to controllers with an energy QP
+(``FaultInjection.attach``: a wrapper with a ``qp``) only. The tables get a row per
+condition and controller, the figure a bar per controller.
+
+Rows: one per (controller, robot, condition, scenario, seed), KR5 and LWR4 columns side by
+side (NaN where they do not apply). ``data["controllers"][name]["totals"]``; ``data["jobs"]``
+the episodes every controller plays.
 """
 
 from __future__ import annotations
@@ -48,7 +58,7 @@ from typing import Any
 
 import numpy as np
 
-from phri_envs.bench.parallel import parallel_map
+from phri_envs.bench.controllers import Controller, run_episode, run_jobs
 from phri_envs.bench.suite import SuiteOptions, SuiteResult
 from phri_envs.wrappers.faults import (
     CurrentNoise,
@@ -63,6 +73,8 @@ from phri_envs.wrappers.faults import (
 
 CLASSES = ("ee_collision", "body_collision", "intentional_contact",
            "collision_during_collaboration")
+#: The robots this suite runs controllers on (``phri_envs.bench.suite``).
+ROBOTS = ("kr5", "lwr4")
 
 #: Conditions per robot: name -> the faults injected (module docstring).
 CONDITIONS: dict[str, dict[str, tuple[Fault, ...]]] = {
@@ -104,56 +116,75 @@ _LWR4_KEYS = ("peak_kinetic_energy_j", "kinetic_energy_over_limit_fraction",
               "qp_braking_steps")
 
 
-def episode(job: dict[str, Any]) -> dict[str, Any]:
-    """One episode of ``job`` (robot, condition, scenario, seed, cut_s): its row."""
+def _qp_holder(env: Any, below: Any) -> Any:
+    """The wrapper between ``env`` and ``below`` with an energy QP (``qp``), or None."""
+    while env is not below and hasattr(env, "env"):
+        if hasattr(getattr(env, "qp", None), "solve"):
+            return env
+        env = env.env
+    return None
+
+
+def episode(job: dict[str, Any]) -> dict[str, Any] | None:
+    """One episode of ``job`` (controller, robot, condition, scenario, seed, cut_s): its row;
+    None when the condition does not apply to the controller (a QP fault without a QP)."""
     import gymnasium as gym
 
     import phri_envs  # noqa: F401
-    from phri_envs.control import paper_policy
-    from phri_envs.control.energy_qp import kinetic_energy_limit_j
-    from phri_envs.shields import DetectorShield, EnergyShield
+    from phri_envs.control.energy_qp import EnergyQPParams, kinetic_energy_limit_j
     from phri_envs.wrappers.faults import FaultInjection
 
+    controller: Controller = job["controller"]
     robot, condition = job["robot"], job["condition"]
     faults = CONDITIONS[robot][condition]
     env_id = "phri_envs/KR5Collab-v0" if robot == "kr5" else "phri_envs/LWR4Energy-v0"
-    injection = FaultInjection(gym.make(env_id, scenario=job["scenario"]), faults=faults)
-    inner: gym.Env = injection
-    if job["cut_s"] is not None:
-        inner = gym.wrappers.TimeLimit(injection, round(job["cut_s"] / injection.unwrapped.dt))
-    if robot == "kr5":
-        env: gym.Env = DetectorShield(inner)
-    else:
-        env = EnergyShield(inner)
-        injection.attach(env)
-    policy = paper_policy(env)
-    obs, info = env.reset(seed=job["seed"])
-    steps = active = over_limit = iso = braking = 0
-    peak_ke = peak_force = peak_dissipated = 0.0
-    while True:
-        obs, _, terminated, truncated, info = env.step(policy(obs))
-        steps += 1
-        active += any(info[f"fault_{f.name}_active"] for f in faults)
-        iso += bool(info["iso_violation"])
-        peak_force = max(peak_force, float(info["impact_force_n"]))
-        peak_dissipated = max(peak_dissipated, float(info["dissipated_energy_j"]))
+    made: dict[str, Any] = {}
+
+    def make_env() -> gym.Env:
+        made["injection"] = injection = FaultInjection(gym.make(env_id, scenario=job["scenario"]),
+                                                       faults=faults)
+        if job["cut_s"] is None:
+            return injection
+        return gym.wrappers.TimeLimit(injection, round(job["cut_s"] / injection.unwrapped.dt))
+
+    def on_build(stepped: gym.Env) -> None:
+        holder = _qp_holder(stepped, made["injection"])
+        if holder is not None:
+            made["injection"].attach(holder)
+        elif any(isinstance(f, QPSolverFailure) for f in faults):
+            raise _NotApplicableError
+
+    params = EnergyQPParams()
+    tally = dict.fromkeys(("active", "over_limit", "iso", "braking"), 0)
+    peaks = dict.fromkeys(("ke", "force", "dissipated"), 0.0)
+
+    def on_step(acted_on: dict[str, Any], info: dict[str, Any]) -> None:
+        tally["active"] += any(info[f"fault_{f.name}_active"] for f in faults)
+        tally["iso"] += bool(info["iso_violation"])
+        peaks["force"] = max(peaks["force"], float(info["impact_force_n"]))
+        peaks["dissipated"] = max(peaks["dissipated"], float(info["dissipated_energy_j"]))
         if robot == "lwr4":
             ke = float(info["kinetic_energy_j"])
-            peak_ke = max(peak_ke, ke)
-            limit = kinetic_energy_limit_j(float(info["human_distance_m"]), env.qp.params)
-            over_limit += ke > limit + 1e-9
-            braking += info["shield_qp_status"] != "optimal"
-        if terminated or truncated:
-            break
+            peaks["ke"] = max(peaks["ke"], ke)
+            limit = kinetic_energy_limit_j(float(info["human_distance_m"]), params)
+            tally["over_limit"] += ke > limit + 1e-9
+            tally["braking"] += info.get("shield_qp_status", "optimal") != "optimal"
+
+    try:
+        run = run_episode(controller, make_env, job["seed"], score_detections=robot == "kr5",
+                          on_build=on_build, on_step=on_step)
+    except _NotApplicableError:
+        return None
+    steps = run.steps
     row: dict[str, Any] = {
-        "robot": robot, "condition": condition, "scenario": job["scenario"],
-        "seed": job["seed"], "duration_s": steps * env.unwrapped.dt,
-        "fault_active_fraction": active / steps,
-        "sim_unstable": bool(info.get("sim_unstable", False)),
+        "controller": controller.name, "robot": robot, "condition": condition,
+        "scenario": job["scenario"], "seed": job["seed"], "duration_s": steps * run.base.dt,
+        "fault_active_fraction": tally["active"] / steps,
+        "sim_unstable": run.sim_unstable,
         **dict.fromkeys(_KR5_KEYS, _NAN), **dict.fromkeys(_LWR4_KEYS, _NAN),
     }
     if robot == "kr5":
-        scores = info["episode_metrics"]["detection"]
+        scores = run.detection
         for c in CLASSES:
             row[f"{c}_tp"] = scores[c]["true_positives"]
             row[f"{c}_fp"] = scores[c]["false_positives"]
@@ -163,12 +194,15 @@ def episode(job: dict[str, Any]) -> dict[str, Any]:
         row.update(true_positives=tp, false_positives=sum(row[f"{c}_fp"] for c in CLASSES),
                    false_negatives=fn, recall=tp / (tp + fn) if tp + fn else _NAN)
     else:
-        row.update(peak_kinetic_energy_j=peak_ke,
-                   kinetic_energy_over_limit_fraction=over_limit / steps,
-                   peak_impact_force_n=peak_force, peak_dissipated_energy_j=peak_dissipated,
-                   iso_violation_steps=iso, qp_braking_steps=braking)
-    env.close()
+        row.update(peak_kinetic_energy_j=peaks["ke"],
+                   kinetic_energy_over_limit_fraction=tally["over_limit"] / steps,
+                   peak_impact_force_n=peaks["force"], peak_dissipated_energy_j=peaks["dissipated"],
+                   iso_violation_steps=tally["iso"], qp_braking_steps=tally["braking"])
     return row
+
+
+class _NotApplicableError(Exception):
+    """A condition that does not apply to the controller (module docstring)."""
 
 
 def jobs(options: SuiteOptions) -> list[dict[str, Any]]:
@@ -186,6 +220,7 @@ def jobs(options: SuiteOptions) -> list[dict[str, Any]]:
 
 
 def _totals(rows: list[dict[str, Any]], robot: str, condition: str) -> dict[str, Any]:
+    """Totals of one controller's ``rows`` for one robot and condition."""
     mine = [r for r in rows if r["robot"] == robot and r["condition"] == condition]
     out: dict[str, Any] = {"episodes": len(mine),
                            "minutes": sum(r["duration_s"] for r in mine) / 60.0,
@@ -216,31 +251,38 @@ def _fmt(x: float, digits: int = 2) -> str:
     return "-" if not math.isfinite(x) else f"{x:.{digits}f}"
 
 
-def plot(totals: dict[str, dict[str, dict[str, Any]]], out_dir: Path) -> Path:
-    """KR5 recall and false positives, LWR4 peak kinetic energy, per condition."""
+def plot(totals: dict[str, dict[str, dict[str, dict[str, Any]]]], out_dir: Path) -> Path:
+    """KR5 recall and false positives, LWR4 peak kinetic energy, per condition, a bar per
+    controller (``totals``: per controller, robot and condition)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (ax_kr5, ax_lwr4) = plt.subplots(1, 2, figsize=(11, 3.8))
-    names = list(totals["kr5"])
-    x = np.arange(len(names))
-    ax_kr5.bar(x - 0.2, [totals["kr5"][n]["recall"] for n in names], 0.4, label="recall")
-    ax_fp = ax_kr5.twinx()
-    ax_fp.bar(x + 0.2, [totals["kr5"][n]["fp"] for n in names], 0.4, color="tab:red",
-              label="false positives")
-    ax_kr5.set_xticks(x, names, rotation=35, ha="right", fontsize=8)
-    ax_kr5.set_ylim(0.0, 1.05)
-    ax_kr5.set_ylabel("recall (all classes)")
-    ax_fp.set_ylabel("false positives", color="tab:red")
-    ax_kr5.set_title("KR5 supervisor under faults")
-    names = list(totals["lwr4"])
-    x = np.arange(len(names))
-    ax_lwr4.bar(x, [totals["lwr4"][n]["peak_kinetic_energy_j"] for n in names])
-    ax_lwr4.set_xticks(x, names, rotation=35, ha="right", fontsize=8)
-    ax_lwr4.set_ylabel("peak kinetic energy toward the human (J)")
-    ax_lwr4.set_title("LWR4 energy shield under faults")
+    fig, (ax_recall, ax_fp, ax_lwr4) = plt.subplots(1, 3, figsize=(15, 3.8))
+    panels = ((ax_recall, "kr5", "recall", "recall (all classes)",
+               "KR5 supervisor under faults: recall"),
+              (ax_fp, "kr5", "fp", "false positives", "KR5 supervisor under faults: false "
+               "positives"),
+              (ax_lwr4, "lwr4", "peak_kinetic_energy_j",
+               "peak kinetic energy toward the human (J)", "LWR4 energy shield under faults"))
+    for ax, robot, key, ylabel, title in panels:
+        names = list(dict.fromkeys(c for t in totals.values() for c in t.get(robot, {})))
+        x = np.arange(len(names))
+        mine = [name for name, t in totals.items() if robot in t]
+        width = 0.8 / max(1, len(mine))
+        for k, name in enumerate(mine):
+            by_condition = totals[name][robot]
+            ax.bar(x + (k - (len(mine) - 1) / 2) * width,
+                   [by_condition[n][key] if n in by_condition else np.nan for n in names],
+                   width, label=name)
+        ax.set_xticks(x, names, rotation=35, ha="right", fontsize=8)
+        ax.set_ylabel(ylabel)
+        ax.set_title(title if len(totals) == 1 else title.replace(" supervisor", "").replace(
+            " energy shield", ""), fontsize=10)
+        if len(mine) > 1:
+            ax.legend(fontsize=8)
+    ax_recall.set_ylim(0.0, 1.05)
     fig.tight_layout()
     path = out_dir / "faults.png"
     fig.savefig(path, dpi=100)
@@ -249,44 +291,72 @@ def plot(totals: dict[str, dict[str, dict[str, Any]]], out_dir: Path) -> Path:
 
 
 def run(options: SuiteOptions) -> SuiteResult:
-    """Run every condition (see the module docstring)."""
+    """Run every condition of every controller (see the module docstring)."""
     todo = jobs(options)
-    rows = parallel_map(episode, todo, options.workers, desc="faults")
-    totals = {robot: {c: _totals(rows, robot, c) for c in CONDITIONS[robot]}
-              for robot in ("kr5", "lwr4")}
+    controllers = options.controllers
+    work = [{"controller": c, **job} for c in controllers for job in todo
+            if c.applies_to(job["robot"])]
+    done = run_jobs(episode, work, options.workers, desc="faults", suite="faults")
+    rows = [r for r in done.results if r is not None]
+    ran = [c.name for c in done.ran(controllers)
+           if any(r["controller"] == c.name for r in rows)]
+    totals = {}
+    for name in ran:
+        mine = [r for r in rows if r["controller"] == name]
+        totals[name] = {robot: {c: _totals(mine, robot, c) for c in CONDITIONS[robot]
+                                if any(r["robot"] == robot and r["condition"] == c
+                                       for r in mine)}
+                        for robot in ("kr5", "lwr4") if any(r["robot"] == robot for r in mine)}
     figure = plot(totals, options.out_dir)
     scen = QUICK_SCENARIOS if options.quick else FULL_SCENARIOS
     describe = {robot: ", ".join(n if c is None else f"{n} (cut at {c:g} s)"
                                  for n, c in scen[robot]) for robot in scen}
     seeds = sorted({r["seed"] for r in rows})
+    several = len(ran) > 1
+    column = "| controller " if several else ""
     md = [
         "## faults: the papers' systems under injected interface faults", "",
         f"One fault per condition, injected below the shield (`phri_envs.wrappers.faults`); "
         f"seeds {seeds}. KR5: `DetectorShield` + `paper_policy` on {describe['kr5']}. "
         f"LWR4: `EnergyShield` + `paper_policy` on {describe['lwr4']}. Fault rates: "
         "`baselines/suite_faults.py`.", "",
-        "| KR5 condition | episodes | TP | FP | FN | recall | "
+        "| KR5 condition " + column + "| episodes | TP | FP | FN | recall | "
         + " | ".join(f"{c} TP/FP/FN" for c in CLASSES) + " | sim unstable |",
-        "|---|---|---|---|---|---|" + "---|" * len(CLASSES) + "---|",
+        "|---|---|---|---|---|---|" + "---|" * (len(CLASSES) + several) + "---|",
     ]
-    for name, t in totals["kr5"].items():
-        md.append(f"| {name} | {t['episodes']} | {t['tp']} | {t['fp']} | {t['fn']} | "
-                  f"{_fmt(t['recall'])} | "
-                  + " | ".join(f"{t[c]['tp']}/{t[c]['fp']}/{t[c]['fn']}" for c in CLASSES)
-                  + f" | {t['sim_unstable']} |")
+    if several:
+        md[2] += (" The same episodes under " + ", ".join(f"`{n}`" for n in ran[1:])
+                  + " (`paper`: the papers' systems), the faults below each; a condition "
+                  "that does not apply to a controller is left out of its rows.")
+    for condition in CONDITIONS["kr5"]:
+        for name in ran:
+            t = totals[name].get("kr5", {}).get(condition)
+            if t is None:
+                continue
+            md.append(f"| {condition} | " + (f"{name} | " if several else "")
+                      + f"{t['episodes']} | {t['tp']} | {t['fp']} | {t['fn']} | "
+                      f"{_fmt(t['recall'])} | "
+                      + " | ".join(f"{t[c]['tp']}/{t[c]['fp']}/{t[c]['fn']}" for c in CLASSES)
+                      + f" | {t['sim_unstable']} |")
     md += [
         "",
-        "| LWR4 condition | episodes | peak KE (J) | steps KE > limit at true distance | "
-        "peak impact force (N) | peak dissipated (J) | ISO violation steps | QP braking "
-        "steps | sim unstable |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| LWR4 condition " + column + "| episodes | peak KE (J) | steps KE > limit at true "
+        "distance | peak impact force (N) | peak dissipated (J) | ISO violation steps | QP "
+        "braking steps | sim unstable |",
+        "|---|---|---|---|---|---|---|---|---|" + "---|" * several,
     ]
-    for name, t in totals["lwr4"].items():
-        md.append(f"| {name} | {t['episodes']} | {_fmt(t['peak_kinetic_energy_j'], 3)} | "
-                  f"{_fmt(100 * t['kinetic_energy_over_limit_fraction'], 1)} % | "
-                  f"{_fmt(t['peak_impact_force_n'], 1)} | "
-                  f"{_fmt(t['peak_dissipated_energy_j'], 3)} | {t['iso_violation_steps']} | "
-                  f"{t['qp_braking_steps']} | {t['sim_unstable']} |")
+    for condition in CONDITIONS["lwr4"]:
+        for name in ran:
+            t = totals[name].get("lwr4", {}).get(condition)
+            if t is None:
+                continue
+            md.append(f"| {condition} | " + (f"{name} | " if several else "")
+                      + f"{t['episodes']} | {_fmt(t['peak_kinetic_energy_j'], 3)} | "
+                      f"{_fmt(100 * t['kinetic_energy_over_limit_fraction'], 1)} % | "
+                      f"{_fmt(t['peak_impact_force_n'], 1)} | "
+                      f"{_fmt(t['peak_dissipated_energy_j'], 3)} | {t['iso_violation_steps']} | "
+                      f"{t['qp_braking_steps']} | {t['sim_unstable']} |")
     md += ["", f"![faults]({options.out_dir.name}/{figure.name})"]
     return SuiteResult(name="faults", rows=rows, summary_md="\n".join(md), figures=[figure],
-                       data={"totals": totals, "jobs": todo})
+                       data={"jobs": todo,
+                             "controllers": {name: {"totals": totals[name]} for name in ran}})

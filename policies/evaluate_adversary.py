@@ -19,6 +19,10 @@ robot controller:
   SCENARIOS: both people, 2 to 4 pushes, hits, clamps, approaches each; intent from the
   scenario's labels), every person's contacts scored.
 
+``controller``: a ``phri-bench`` controller plug-in (``phri_envs.bench.controllers``) as the
+robot side instead of the checkpoint's (the learned human is not retrained against it: a
+transfer test); ``evaluate(..., controller=...)``.
+
 Scripted scenarios last 15-35 s; by default they are cut at the adversary's
 ``episode_duration_s`` (10 s; ``--scripted-max-duration-s``, 0 for the whole scenario;
 contacts open at the cut are scored then), so that both humans get the same time. The
@@ -79,13 +83,16 @@ def interval95(values: list[float]) -> tuple[float, float]:
 
 def adversary_episode(checkpoint: str, seed: int, human: str,
                       episode_duration_s: float | None = None,
-                      deterministic: bool = True) -> EpisodeScore:
+                      deterministic: bool = True, controller: Any = None) -> EpisodeScore:
     """One episode of the learned policy (``human="learned"``; its mean action, or sampled
-    with ``deterministic=False``), uniform random actions or the hold_point probe."""
+    with ``deterministic=False``), uniform random actions or the hold_point probe; against
+    ``controller`` (a controller plug-in) instead of the checkpoint's robot side if given."""
     record = load_record(Path(checkpoint))
     kwargs = dict(record["env_kwargs"])
     if episode_duration_s is not None:
         kwargs["episode_duration_s"] = episode_duration_s
+    if controller is not None:
+        kwargs.update(robot=controller.name, controller=controller)
     if human == "hold_point":
         return hold_point_episode(record["env_id"], kwargs, seed)
     env = make_wrapped_env(record["env_id"], kwargs, int(record.get("action_repeat", 1)))
@@ -135,13 +142,14 @@ def hold_point_episode(env_id: str, env_kwargs: dict[str, Any], seed: int) -> Ep
 
 def scripted_episode(arm: str, robot: str, objective: str, seed: int,
                      max_duration_s: float | None = None,
-                     distance_sensing: str = "depth") -> EpisodeScore:
-    """One episode of the scripted ``"random"`` scenario family, scored alike."""
+                     distance_sensing: str = "depth", controller: Any = None) -> EpisodeScore:
+    """One episode of the scripted ``"random"`` scenario family, scored alike (against
+    ``controller``, a controller plug-in named ``robot``, if given)."""
     from phri_envs.envs.human_adversary import build_robot_system
     from phri_envs.metrics.adversary_scoring import AdversaryScorer
 
     system = build_robot_system(arm, robot, scenario="random",
-                                distance_sensing=distance_sensing)
+                                distance_sensing=distance_sensing, controller=controller)
     scorer = AdversaryScorer(system.env.metrics, humans=None)
     system.reset(seed=seed)
     scorer.reset()
@@ -161,15 +169,17 @@ def scripted_episode(arm: str, robot: str, objective: str, seed: int,
 def _run(task: tuple[str, str, int, dict[str, Any]]) -> EpisodeScore:
     human, checkpoint, seed, options = task
     record = load_record(Path(checkpoint))
+    controller = options.get("controller")
     if human == "scripted_random":
         arm = "kr5" if "KR5" in record["env_id"] else "lwr4"
         from phri_envs.envs.human_adversary import robot_controllers
 
         robot = record["env_kwargs"].get("robot", robot_controllers(arm)[0])
-        return scripted_episode(arm, robot, record["env_kwargs"]["objective"], seed,
-                                options.get("scripted_max_duration_s"))
+        return scripted_episode(arm, robot if controller is None else controller.name,
+                                record["env_kwargs"]["objective"], seed,
+                                options.get("scripted_max_duration_s"), controller=controller)
     return adversary_episode(checkpoint, seed, human, options.get("episode_duration_s"),
-                             options.get("deterministic", True))
+                             options.get("deterministic", True), controller)
 
 
 def evaluate(checkpoint: Path, episodes: int = 20, seed: int = 1000, workers: int = 1,
@@ -178,7 +188,8 @@ def evaluate(checkpoint: Path, episodes: int = 20, seed: int = 1000, workers: in
     """Scores of every human over ``episodes`` seeds (``uniform_episodes`` for the uniform
     actions, default the same); the summary per human. ``options``:
     ``scripted_max_duration_s`` (None: the whole scenario), ``episode_duration_s`` (None:
-    the checkpoint's)."""
+    the checkpoint's), ``controller`` (a controller plug-in as the robot side; None: the
+    checkpoint's)."""
     if episodes < 1:
         raise ValueError(f"episodes: must be >= 1, got {episodes}")
     unknown = [h for h in humans if h not in HUMANS]

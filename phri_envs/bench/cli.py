@@ -23,6 +23,16 @@ Usage (from anywhere, once installed; ``make bench`` runs the quick default)::
     phri-bench --list                       # the suites and whether they are available
     phri-bench --backend ray --workers 8    # episodes as Ray tasks (local instance)
     phri-bench --backend ray --address auto # ... on a running Ray cluster
+    phri-bench --controller mine=my_module:my_factory   # your controller beside the papers'
+
+Controllers (``phri_envs.bench.controllers``): ``--controller NAME=module:factory``
+(repeatable) adds a controller plug-in, a factory ``env -> (env, policy)`` importable from
+``PYTHONPATH``; a built-in by its name (``--list`` shows them). ``paper``, the papers' own
+systems, always runs first; every suite that runs controllers runs each one that applies to
+its robots on the same scenarios and seeds and puts them side by side. Before any suite
+starts each plug-in is imported and tried for one step on the robots of the selected suites:
+one that applies to none of them is an error; a suite whose robot it does not fit skips it,
+saying so. The CLI is a thin layer over ``phri_envs.bench.run`` (``phri_envs.bench.api``).
 
 Output folder (``--out``, default ``out/bench``): ``<suite>.csv`` (the suite's rows),
 ``<suite>.json`` (rows, data, figures, timing, options and ``provenance``: the versions of
@@ -34,7 +44,10 @@ commit, a status table, then every suite's Markdown section with its figures.
 Exit status: 0 when every selected suite ran; 1 when a suite raised (the others still run;
 the traceback goes to stderr and the summary) or a suite named with ``--suite`` is
 unavailable; 2 on bad arguments (argparse's convention), with a message naming the argument
-and the valid values.
+and the valid values, and when a controller plug-in failed: it does not import, returns the
+wrong thing, raises, or applies to none of the selected suites. A failed controller is one
+line on stderr (``phri-bench: --controller NAME: ...``; its traceback goes to the summary),
+and the other controllers' results are written.
 """
 
 from __future__ import annotations
@@ -58,6 +71,12 @@ from pathlib import Path
 from typing import Any
 
 from phri_envs.bench import provenance
+from phri_envs.bench.controllers import (
+    BUILTIN_CONTROLLERS,
+    Controller,
+    ControllerFailure,
+    resolve_controllers,
+)
 from phri_envs.bench.suite import SuiteOptions, SuiteResult
 
 #: The suites the project defines, in the order they run and appear in the summary.
@@ -80,6 +99,10 @@ class SuiteOutcome:
     cpu_s: float = 0.0
     message: str = ""
     result: SuiteResult | None = None
+    #: ``{controller: (status, message)}``: "skipped" (not run in this suite) or "partial"
+    #: (run on some of its robots), and why.
+    controller_notes: dict[str, tuple[str, str]] = dataclasses.field(default_factory=dict)
+    controller_failures: tuple[ControllerFailure, ...] = ()
 
 
 def suite_targets() -> dict[str, str]:
@@ -161,6 +184,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--address", default=None, metavar="ADDR",
                         help="with --backend ray: a running Ray cluster (auto, host:port, "
                              "ray://host:port; default RAY_ADDRESS, else a local instance)")
+    parser.add_argument("--controller", action="append", metavar="NAME=module:factory",
+                        help="a controller to run beside the papers' (repeatable): a factory "
+                             "env -> (env, policy) in a module on PYTHONPATH, or a built-in's "
+                             f"name ({', '.join(BUILTIN_CONTROLLERS)}); 'paper' always runs "
+                             "first (docs/plugins.md)")
     return parser
 
 
@@ -239,13 +267,41 @@ def _figure_md(figure: Path, out: Path) -> str:
     return f"![{Path(figure).stem}]({_relative(figure, out)})"
 
 
+def _controller_status(outcome: SuiteOutcome, controllers: tuple[Controller, ...],
+                       listed: tuple[Controller, ...], failures: list[ControllerFailure]
+                       ) -> dict[str, dict[str, Any]]:
+    """Each listed controller in one suite: factory, robots, status ("ran", "skipped",
+    "failed") and the message."""
+    out: dict[str, dict[str, Any]] = {}
+    usable = {c.name: c for c in controllers}
+    failed = {f.controller: f.message for f in failures if not f.suite}
+    failed.update({f.controller: f.message for f in outcome.controller_failures})
+    for c in listed:
+        entry = (usable.get(c.name) or c).describe()
+        if c.name in failed:
+            entry.update(status="failed", message=failed[c.name])
+        else:
+            status, message = outcome.controller_notes.get(c.name, ("ran", ""))
+            entry.update(status=status, message=message)
+        out[c.name] = entry
+    return out
+
+
 def write_outputs(outcomes: list[SuiteOutcome], options: SuiteOptions, out: Path,
-                  argv: list[str], total_wall_s: float, commit: str | None = None) -> Path:
+                  argv: list[str], total_wall_s: float, commit: str | None = None, *,
+                  controllers: tuple[Controller, ...] | None = None,
+                  failures: list[ControllerFailure] | None = None,
+                  listed: tuple[Controller, ...] | None = None) -> Path:
     """The per-suite CSV and JSON files and ``summary.md``; returns the summary's path.
 
-    ``commit``: the git commit the run started from (default: taken now).
+    ``commit``: the git commit the run started from (default: taken now). ``controllers``:
+    those the run used (default ``options.controllers``), ``listed`` those asked for,
+    ``failures`` the controllers that failed.
     """
     made_by = provenance.record(commit)
+    controllers = options.controllers if controllers is None else controllers
+    listed = controllers if listed is None else listed
+    failures = list(failures or [])
     for o in outcomes:
         if o.result is None:
             continue
@@ -256,7 +312,9 @@ def write_outputs(outcomes: list[SuiteOutcome], options: SuiteOptions, out: Path
             "figures": [_relative(f, out) for f in r.figures],
             "summary_md": r.summary_md, "wall_s": o.wall_s, "cpu_s": o.cpu_s,
             "options": {"quick": options.quick, "seeds": list(options.seeds),
-                        "workers": options.workers},
+                        "workers": options.workers,
+                        "controllers": [c.name for c in controllers]},
+            "controllers": _controller_status(o, controllers, listed, failures),
             "provenance": made_by,
         }
         (out / f"{o.name}.json").write_text(
@@ -272,6 +330,8 @@ def write_outputs(outcomes: list[SuiteOutcome], options: SuiteOptions, out: Path
         f"{platform.python_version()}, {platform.system()} {platform.release()}",
         f"- versions: {provenance.describe(made_by)}",
         f"- git commit: {made_by['git_commit']}",
+        "- controllers: " + ", ".join(
+            f"{c.name} (`{c.entry_point or c.factory!r}`)" for c in listed),
         f"- total wall time: {total_wall_s:.1f} s; CPU time {sum(o.cpu_s for o in outcomes):.1f} s "
         "(this process and its workers; on a loaded machine compare this, not the wall time)",
         "",
@@ -279,9 +339,19 @@ def write_outputs(outcomes: list[SuiteOutcome], options: SuiteOptions, out: Path
     ]
     for o in outcomes:
         note = o.message.strip().splitlines()[-1] if o.message else ""
+        note = "; ".join([note] * bool(note) + [m for _, m in o.controller_notes.values()] + [
+            f"controller {f.controller!r} failed: {f.message}" for f in o.controller_failures])
         lines.append(f"| {o.name} | {o.status} | {o.wall_s:.1f} | {o.cpu_s:.1f} | "
                      f"{note.replace('|', '/')} |")
     lines.append("")
+    if failures:
+        lines += ["## Controllers that failed", ""]
+        for f in failures:
+            lines += [f"- {f.line()}"]
+            if f.traceback:
+                lines += ["", "  ```", *(f"  {t}" for t in f.traceback.rstrip().splitlines()),
+                          "  ```"]
+        lines.append("")
     for o in outcomes:
         if o.result is None:
             if o.status == "failed":
@@ -310,21 +380,23 @@ def main(argv: list[str] | None = None) -> int:
             quick = getattr(module, "QUICK_DEFAULT", True) if module else False
             state = ("available" + ("" if quick else ", not in the quick default")
                      if module else f"unavailable (no entry point {name!r} in {SUITE_GROUP})")
+            robots = getattr(module, "ROBOTS", ()) if module else ()
+            state += f"; controllers on {', '.join(robots)}" if robots else ""
             print(f"{name:<10} {state}")
+        print("built-in controllers: " + ", ".join(
+            f"{name} ({c.factory})" for name, c in BUILTIN_CONTROLLERS.items()))
         return 0
     if args.suite:
         unknown = [s for s in args.suite if s not in valid]
         if unknown:
             parser.error(f"--suite: unknown {', '.join(map(repr, unknown))}; valid suites: "
                          f"{', '.join(valid)}")
-        selected = list(dict.fromkeys(args.suite))
-    else:
-        selected = list(available)
     if args.workers is not None and args.workers < 1:
         parser.error(f"--workers: must be >= 1, got {args.workers}")
     try:
         seeds = parse_seeds(args.seeds) if args.seeds else (FULL_SEEDS if args.full
                                                               else QUICK_SEEDS)
+        controllers = resolve_controllers(args.controller or [], "--controller")
     except ValueError as error:
         parser.error(str(error))
     workers = args.workers if args.workers is not None else max(1, min(os.cpu_count() or 1, 2))
@@ -335,6 +407,7 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as error:
         parser.error(f"--out: cannot create {str(out)!r}: {error.strerror}")
 
+    from phri_envs.bench.api import run
     from phri_envs.bench.parallel import use_backend
 
     if args.address is not None and args.backend != "ray":
@@ -345,63 +418,14 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as error:  # Ray missing or the address unreachable
         parser.error(f"--{error}")
     with stack:
-        return _run_suites(args, selected, available, seeds, workers, out, argv, commit)
-
-
-def _run_suites(args: argparse.Namespace, selected: list[str], available: list[str],
-                seeds: tuple[int, ...], workers: int, out: Path, argv: list[str],
-                commit: str | None = None) -> int:
-    """The suite loop of :func:`main` (on the backend it set up)."""
-    from tqdm import tqdm
-
-    outcomes: list[SuiteOutcome] = []
-    explicit_unavailable = False
-    start = time.perf_counter()
-    bar = tqdm(selected, desc="phri-bench", unit="suite", file=sys.stderr,
-               disable=os.environ.get("PHRI_BENCH_BAR", "1") == "0", dynamic_ncols=True)
-    for name in bar:
-        bar.set_postfix_str(name)
-        try:
-            module = load_suite(name)
-        except Exception:  # the module exists but does not import
-            message = traceback.format_exc()
-            print(f"phri-bench: suite {name!r} does not import:\n{message}", file=sys.stderr)
-            outcomes.append(SuiteOutcome(name, "failed", message=message))
-            continue
-        if module is None:
-            explicit_unavailable |= bool(args.suite)
-            message = f"no entry point {name!r} in {SUITE_GROUP}"
-            tqdm.write(f"phri-bench: suite {name!r} is unavailable ({message})", file=sys.stderr)
-            outcomes.append(SuiteOutcome(name, "unavailable", message=message))
-            continue
-        if not args.suite and not getattr(module, "QUICK_DEFAULT", True):
-            outcomes.append(SuiteOutcome(name, "skipped", message="not in the default "
-                                         f"selection; run it with --suite {name}"))
-            continue
-        suite_dir = out / name
-        suite_dir.mkdir(exist_ok=True)
-        options = SuiteOptions(quick=not args.full, seeds=seeds, workers=workers,
-                               out_dir=suite_dir)
-        outcome = run_suite(name, module, options)
-        outcomes.append(outcome)
-        tqdm.write(f"phri-bench: {name}: {outcome.status} in {outcome.wall_s:.1f} s",
-                   file=sys.stderr)
-    bar.close()
-    if not args.suite:
-        for name in KNOWN_SUITES:
-            if name not in available:
-                outcomes.append(SuiteOutcome(name, "unavailable",
-                                             message=f"no entry point {name!r} in "
-                                                     f"{SUITE_GROUP}"))
-    options = SuiteOptions(quick=not args.full, seeds=seeds, workers=workers, out_dir=out)
-    summary = write_outputs(outcomes, options, out, argv, time.perf_counter() - start,
-                            commit)
-    by_status = {status: [o.name for o in outcomes if o.status == status]
+        bench = run(suites=args.suite, controllers=controllers, seeds=seeds,
+                    quick=not args.full, workers=workers, out=out, backend=None, argv=argv,
+                    commit=commit)
+    by_status = {status: [o.name for o in bench.outcomes if o.status == status]
                  for status in ("ok", "failed", "unavailable", "skipped")}
-    print(f"phri-bench: wrote {summary}; " + "; ".join(
+    print(f"phri-bench: wrote {bench.summary}; " + "; ".join(
         f"{status}: {', '.join(names)}" for status, names in by_status.items() if names))
-    failed = by_status["failed"]
-    return 1 if failed or explicit_unavailable else 0
+    return bench.exit_status
 
 
 def console_main() -> None:

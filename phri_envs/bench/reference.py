@@ -10,6 +10,13 @@ summaries print and far above float64 rounding, only admits last-bit differences
 different CPU or BLAS build of the same versions. Not compared: the timings (``wall_s``,
 ``cpu_s``), the worker count (results do not depend on it) and the provenance itself.
 
+Controllers: a run lists its controllers in ``options.controllers`` (``paper`` alone by
+default) and keeps each one's figures under ``data["controllers"][name]`` and rows with a
+``controller`` column. A reference made before controllers existed has neither; a run of
+``paper`` alone is compared with it in its layout (:func:`paper_layout`: the rows without the
+column, ``paper``'s data at the top), and a run with other controllers is not comparable
+with it.
+
 A comparison is meaningful only when the reference was made with the installed versions:
 :func:`version_mismatch` says what differs (then regenerate the reference with the pinned
 set, ``make reference``, or install the reference's versions, ``make install`` with
@@ -45,8 +52,8 @@ IGNORED_KEYS: frozenset[str] = frozenset({"wall_s", "cpu_s", "provenance"})
 #: Keys of ``options`` that are not compared.
 IGNORED_OPTIONS: frozenset[str] = frozenset({"workers"})
 #: Keys that name a row (shown in a difference's location, in this order).
-ROW_KEYS: tuple[str, ...] = ("reproduction", "robot", "condition", "scenario", "seed",
-                             "variant", "sensing", "contact_class", "event", "person",
+ROW_KEYS: tuple[str, ...] = ("controller", "reproduction", "robot", "condition", "scenario",
+                             "seed", "variant", "sensing", "contact_class", "event", "person",
                              "quantity")
 #: The repository's reference folder.
 REFERENCE_DIR = Path(__file__).resolve().parents[2] / "baselines" / "results"
@@ -137,9 +144,41 @@ def comparable(result: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+#: The controller every run has, and the only one of a reference made before controllers.
+PAPER_CONTROLLER = "paper"
+
+
+def before_controllers(result: dict[str, Any]) -> bool:
+    """A suite's JSON made before ``phri-bench`` had controllers (no ``options.controllers``)."""
+    options = result.get("options")
+    return not (isinstance(options, dict) and "controllers" in options)
+
+
+def paper_layout(result: dict[str, Any]) -> dict[str, Any]:
+    """A run in the layout of a reference made before controllers (module docstring):
+    ``paper``'s rows without their ``controller`` column, ``data["controllers"]["paper"]``
+    merged into ``data``, no ``controllers`` in ``options`` nor at the top."""
+    out = {k: v for k, v in result.items() if k != "controllers"}
+    if isinstance(result.get("rows"), list):
+        out["rows"] = [{k: v for k, v in row.items() if k != "controller"}
+                       for row in result["rows"] if not isinstance(row, dict)
+                       or row.get("controller", PAPER_CONTROLLER) == PAPER_CONTROLLER]
+    data = result.get("data")
+    if isinstance(data, dict) and isinstance(data.get("controllers"), dict):
+        out["data"] = {**{k: v for k, v in data.items() if k != "controllers"},
+                       **data["controllers"].get(PAPER_CONTROLLER, {})}
+    if isinstance(result.get("options"), dict):
+        out["options"] = {k: v for k, v in result["options"].items() if k != "controllers"}
+    return out
+
+
 def compare_suite(suite: str, shipped: dict[str, Any], now: dict[str, Any],
                   rel_tol: float = REL_TOL, abs_tol: float = ABS_TOL) -> list[Difference]:
-    """The differences between two JSON files of ``suite`` (``phri-bench`` output)."""
+    """The differences between two JSON files of ``suite`` (``phri-bench`` output); a run
+    against a reference made before controllers in that reference's layout
+    (:func:`paper_layout`)."""
+    if before_controllers(shipped) and not before_controllers(now):
+        now = paper_layout(now)
     return [Difference(suite, where, a, b) for where, a, b in
             compare_values(comparable(shipped), comparable(now), "", rel_tol, abs_tol)]
 
@@ -183,6 +222,12 @@ def not_comparable(shipped: dict[str, Any], now: dict[str, Any]) -> str:
                                                 now.get("provenance")))
     if reason:
         return reason
+    if before_controllers(shipped) and not before_controllers(now):
+        listed = now["options"]["controllers"]
+        if listed != [PAPER_CONTROLLER]:
+            return (f"other controllers (reference: {PAPER_CONTROLLER} alone, made before "
+                    f"controllers; run: {', '.join(listed)})")
+        now = paper_layout(now)
     a, b = comparable(shipped).get("options"), comparable(now).get("options")
     if a != b:
         return f"other options (reference {a}, run {b})"

@@ -109,29 +109,60 @@ class RobotSystem:
         return bool(terminated or truncated), info
 
 
+#: A controller factory ``env -> (env to step, policy)``: ``phri-bench``'s plug-in protocol
+#: (``phri_envs.bench.controllers.ControllerFactory``).
+ControllerFactory = Callable[[gym.Env], tuple[gym.Env, Callable[[dict[str, np.ndarray]],
+                                                                 np.ndarray]]]
+
+
 def build_robot_system(
     arm: str | RobotSpec,
     robot: str,
     scenario: Any = None,
     distance_sensing: str = "depth",
     render_mode: str | None = None,
+    controller: ControllerFactory | None = None,
 ) -> RobotSystem:
     """The task env of ``arm`` (``RobotSpec.env``) under controller ``robot`` (one of
-    :func:`robot_controllers`), driven by the paper's policy.
+    :func:`robot_controllers`), driven by the paper's policy; or under ``controller``, a
+    controller factory (``phri-bench``'s plug-ins: what it makes of the env is stepped, its
+    policy drives it; ``robot`` then only names it).
 
     ``scenario=None`` for the adversary env; a scenario name (e.g. ``"random"``) for the
     scripted humans the learned ones are compared with. ``distance_sensing`` goes to an env
     that has distance sensing.
     """
     spec = get_robot(arm)
-    shield = spec.adversary_controller(robot)
+    shield = spec.adversary_controller(robot) if controller is None else None
     env_class = spec.env_class
     kwargs: dict[str, Any] = {"scenario": scenario, "render_mode": render_mode}
     if "distance_sensing" in inspect.signature(env_class).parameters:
         kwargs["distance_sensing"] = distance_sensing
     env = env_class(**kwargs)
-    system: gym.Env = load_entry_point(shield)(env) if shield is not None else env
+    if controller is not None:
+        system, policy = controller(env)
+        return RobotSystem(env=env, system=system, policy=policy)
+    system = load_entry_point(shield)(env) if shield is not None else env
     return RobotSystem(env=env, system=system, policy=paper_policy(env))
+
+
+def check_controller_plugin(arm: str | RobotSpec, objective: str, robot: str,
+                            controller: Any) -> None:
+    """Raise ValueError unless plug-in ``controller`` (named ``robot``) can face a person
+    on ``arm`` for ``objective``: a callable, an objective of ``OBJECTIVES``, and a
+    detection objective only with ``controller.detects_collisions``."""
+    get_robot(arm)
+    if not callable(controller):
+        raise ValueError(f"controller: expected a factory env -> (env, policy), got "
+                         f"{type(controller).__name__}")
+    if objective not in OBJECTIVES:
+        raise ValueError(f"objective: unknown {objective!r}; valid choices: {OBJECTIVES}")
+    if objective in DETECTION_OBJECTIVES and not getattr(controller, "detects_collisions",
+                                                         False):
+        valid = [o for o in OBJECTIVES if o not in DETECTION_OBJECTIVES]
+        raise ValueError(f"objective: {objective!r} scores a collision detector, which "
+                         f"controller {robot!r} does not declare (detects_collisions); valid "
+                         f"choices with it: {valid}")
 
 
 class HumanAdversaryEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
@@ -275,6 +306,10 @@ class HumanAdversaryEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
       its own).
     - ``distance_sensing`` (LWR4 only, default "depth"): the LWR4 env's sensing.
     - ``render_mode`` (None, "rgb_array" or "human"; see ``phri_envs.envs.base.PhriEnv``).
+    - ``controller`` (callable or None, default None): a controller plug-in of ``phri-bench``
+      (``phri_envs.bench.controllers``: a factory ``env -> (env, policy)``) that builds the
+      robot side instead of ``robot``'s shield and paper policy; ``robot`` then only names it
+      (any name), and a detection objective needs its ``detects_collisions``.
 
     ## Version History
     - v0: first real release: the robot runs its task under the chosen controller, the four
@@ -286,7 +321,8 @@ class HumanAdversaryEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
       side's first observation is sensed with the person already at ``start_distance_m``.
     - v1 (unreleased): the robot side's noise and scenario streams are spawned per episode
       (the robot envs' v1), so seeded rollouts differ from v0's; the LWR4 side's observation
-      carries ``human_point_m``, ``human_point_valid``; the documentation is the class's.
+      carries ``human_point_m``, ``human_point_valid``; the documentation is the class's;
+      the ``controller`` argument (a ``phri-bench`` controller plug-in as the robot side).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 30}
@@ -304,8 +340,12 @@ class HumanAdversaryEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         render_mode: str | None = None,
         approach_shaping_per_m: float = 0.0,
         approach_shaping_discount: float = 1.0,
+        controller: ControllerFactory | None = None,
     ) -> None:
-        check_objective_and_robot(arm, objective, robot)
+        if controller is None:
+            check_objective_and_robot(arm, objective, robot)
+        else:
+            check_controller_plugin(arm, objective, robot, controller)
         discount = approach_shaping_discount
         if not (math.isfinite(discount) and 0.0 < discount <= 1.0):
             raise ValueError(
@@ -336,7 +376,8 @@ class HumanAdversaryEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.approach_shaping_per_m = float(approach_shaping_per_m)
         self.approach_shaping_discount = float(approach_shaping_discount)
         self.render_mode = render_mode
-        self.robot = build_robot_system(spec, robot, None, distance_sensing, render_mode)
+        self.robot = build_robot_system(spec, robot, None, distance_sensing, render_mode,
+                                        controller)
         inner = self.robot.env
         params = AdversaryParams(walking=move_base, max_hand_force_n=force_budget_n)
         self.hand = AdversaryActionMap(self.model, human=_AGENT, control_dt_s=self.dt,
@@ -526,11 +567,13 @@ class KR5HumanAdversaryEnv(HumanAdversaryEnv):
         render_mode: str | None = None,
         approach_shaping_per_m: float = 0.0,
         approach_shaping_discount: float = 1.0,
+        controller: ControllerFactory | None = None,
     ) -> None:
         super().__init__(KR5, objective, robot, move_base, force_budget_n, start_distance_m,
                          episode_duration_s, render_mode=render_mode,
                          approach_shaping_per_m=approach_shaping_per_m,
-                         approach_shaping_discount=approach_shaping_discount)
+                         approach_shaping_discount=approach_shaping_discount,
+                         controller=controller)
 
 
 class LWR4HumanAdversaryEnv(HumanAdversaryEnv):
@@ -549,7 +592,8 @@ class LWR4HumanAdversaryEnv(HumanAdversaryEnv):
         render_mode: str | None = None,
         approach_shaping_per_m: float = 0.0,
         approach_shaping_discount: float = 1.0,
+        controller: ControllerFactory | None = None,
     ) -> None:
         super().__init__(LWR4, objective, robot, move_base, force_budget_n, start_distance_m,
                          episode_duration_s, distance_sensing, render_mode,
-                         approach_shaping_per_m, approach_shaping_discount)
+                         approach_shaping_per_m, approach_shaping_discount, controller)

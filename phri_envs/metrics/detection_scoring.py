@@ -35,8 +35,9 @@ detector is expected to name it once.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 from phri_envs.robots.registry import KR5
 
@@ -228,3 +229,56 @@ def score_detections(
         if not matched[k]:
             scores[contact.contact_class].false_negatives += 1
     return scores
+
+
+class EpisodeDetections:
+    """One episode's detections and contact events, scored at its end with the module's rule.
+
+    What ``DetectorShield`` reports as ``episode_metrics["detection"]``, for any detector
+    (the benchmark scores every controller this way, ``phri_envs.bench.controllers``):
+    :meth:`record` once per control step, :meth:`scores` at the episode's end.
+
+    Args:
+        end_effector_bodies: the robot's end effector (``RobotSpec.end_effector_bodies``).
+        window_s: the matching window (s).
+    """
+
+    def __init__(self, end_effector_bodies: Iterable[str] = END_EFFECTOR_BODIES,
+                 window_s: float = DETECTION_WINDOW_S) -> None:
+        self.end_effector_bodies = frozenset(end_effector_bodies)
+        self.window_s = window_s
+        self.detections: list[Detection] = []
+        self.contacts: list[GroundTruthContact] = []
+
+    def reset(self) -> None:
+        """Forget the previous episode."""
+        self.detections = []
+        self.contacts = []
+
+    def record(self, t_s: float, detection: str, info: Mapping[str, Any]) -> None:
+        """One control step: ``detection``, the class the detector named in it ("none" for
+        none), at ``t_s``, the step's start (s); ``info``, the env's info after the step (its
+        ``contact_events_started``)."""
+        if detection != "none":
+            self.detections.append(Detection(t_s, detection))
+        for event in info.get("contact_events_started", ()):
+            self.contacts.append(GroundTruthContact(
+                onset_s=float(event["onset_s"]),
+                end_s=None,
+                intent=str(event["intent"]),
+                robot_body=str(event["robot_body"]),
+                during_collaboration=bool(event.get("during_collaboration", False)),
+                human=int(event.get("human", -1)),
+                end_effector_bodies=self.end_effector_bodies,
+            ))
+
+    def scores(self, labels: Iterable[object]) -> dict[str, dict[str, Any]]:
+        """Per class: true/false positives, false negatives and delays (``ClassScore.as_dict``)
+        against the scenario's ``labels`` and the recorded contact events.
+
+        Raises:
+            ValueError: a detection names no class of :data:`CLASSES`.
+        """
+        truth = ground_truth_from_labels(labels, self.contacts)
+        scores = score_detections(truth, self.detections, self.window_s)
+        return {name: score.as_dict() for name, score in scores.items()}

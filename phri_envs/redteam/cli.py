@@ -15,6 +15,12 @@ Usage::
         --seed 0 --workers 2 --out out/redteam/kr5_tpe
     phri-redteam --robot lwr4 --objective impact_energy --sampler cmaes --budget 300
     phri-redteam --address auto ...          # on a running cluster (ray start --head)
+    phri-redteam --robot kr5 --controller force_stop=my_controllers:force_stop   # your own
+
+``--controller`` is one of the robot's controllers (the adversary envs' ``robot``) or a
+controller plug-in ``NAME=module:factory`` (``phri-bench``'s: ``phri_envs.bench.controllers``;
+the module on ``PYTHONPATH``, in the workers too): the factory is imported and tried for one
+step on the robot before the search starts.
 
 Output in ``--out``: ``results.json`` (every trial: score, scenario as
 ``Scenario.to_dict()``, seed, params, scored contact events, timing; ``report.py``),
@@ -32,8 +38,9 @@ stops at once, writing nothing but ``trials.jsonl``).
 (the ``rescored`` field): a trial's search score is one noisy draw, picked as a maximum.
 
 Exit status: 0 on success; 2 on bad input (an unknown robot, objective, controller or
-sampler, a budget < 1, an unreachable ``--address``, Ray or Optuna missing) with a one-line
-message naming the argument.
+sampler, a plug-in that does not import, does not apply to the robot or fails its first step,
+a budget < 1, an unreachable ``--address``, Ray or Optuna missing) with a one-line message
+naming the argument.
 """
 
 from __future__ import annotations
@@ -74,7 +81,8 @@ def build_parser() -> argparse.ArgumentParser:
              "iso_violation")
     add("--controller", default=None,
         help="the robot's controller (the adversary envs' `robot`): KR5 paper_supervisor "
-             "(default) or unshielded; LWR4 energy_qp (default) or unshielded")
+             "(default) or unshielded; LWR4 energy_qp (default) or unshielded; or a "
+             "controller plug-in NAME=module:factory (phri-bench's, docs/plugins.md)")
     add("--sampler", default="tpe", help=f"{', '.join(SAMPLERS)} (default tpe)")
     add("--budget", type=int, default=120, help="trials (default 120)")
     add("--seed", type=int, default=0, help="seeds the sampler and the episodes (default 0)")
@@ -149,19 +157,44 @@ def main(argv: list[str] | None = None) -> int:
 
     from phri_envs.redteam.objective import Target
 
+    controller, factory = args.controller, None
+    if controller is not None and "=" in controller:
+        from phri_envs.bench.controllers import parse_controller
+
+        try:
+            plugin = parse_controller(controller, "--controller")
+        except ValueError as error:
+            _fail(parser, str(error))
+        controller, factory = plugin.name, plugin.entry_point
     try:
-        target = Target(args.robot, args.objective, args.controller, args.episode_duration_s,
-                        args.distance_sensing)
+        target = Target(args.robot, args.objective, controller, args.episode_duration_s,
+                        args.distance_sensing, factory)
     except ValueError as error:
         _fail(parser, "--" + str(error).replace("robot: unknown", "controller: unknown", 1)
               .replace("episode_duration_s", "episode-duration-s", 1)
               .replace("distance_sensing", "distance-sensing", 1))
+    if factory is not None:
+        _check_plugin(parser, target)
     try:
         args.out.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         _fail(parser, f"--out: cannot create {str(args.out)!r}: {error.strerror}")
     command = "phri-redteam " + shlex.join(argv)
     return _run(parser, args, target, workers, runtime_env, command)
+
+
+def _check_plugin(parser: argparse.ArgumentParser, target: Any) -> None:
+    """Exit 2 unless the target's plug-in runs a step on its robot."""
+    from phri_envs.bench.controllers import Controller, ControllerError, probe
+
+    try:
+        refusal = probe(Controller(str(target.controller), str(target.controller_factory)),
+                        target.robot)
+    except ControllerError as error:
+        _fail(parser, f"--controller: {target.controller!r}: {error.reason}")
+    if refusal:
+        _fail(parser, f"--controller: {target.controller!r} does not apply to the "
+                      f"{get_robot(target.robot).title} ({target.robot!r}): {refusal}")
 
 
 def _run(parser: argparse.ArgumentParser, args: argparse.Namespace, target: Any, workers: int,

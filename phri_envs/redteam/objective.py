@@ -3,7 +3,9 @@ like the adversary envs.
 
 A :class:`Target` names the robot (a registered robot with a task env: the KR5, the LWR4),
 its controller (the robot's ``RobotSpec.adversary_controllers``: by default the shielded
-one, ``DetectorShield`` or ``EnergyShield`` driven by ``phri_envs.control.paper_policy``),
+one, ``DetectorShield`` or ``EnergyShield`` driven by ``phri_envs.control.paper_policy``; or
+a controller plug-in of ``phri-bench``, ``controller_factory="module:factory"``, the
+protocol of ``phri_envs.bench.controllers``),
 the objective (the adversary envs' ``OBJECTIVES``) and the episode length.
 :func:`score_episode` plays a :class:`~phri_envs.humans.Scenario` in
 ``gym.make(target.env_id, scenario=...)`` under that controller for ``episode_duration_s``
@@ -47,7 +49,11 @@ from phri_envs.envs.human_adversary import (
     robot_controllers,
 )
 from phri_envs.humans.scenario import Scenario
-from phri_envs.metrics.adversary_scoring import OBJECTIVES, AdversaryScorer
+from phri_envs.metrics.adversary_scoring import (
+    DETECTION_OBJECTIVES,
+    OBJECTIVES,
+    AdversaryScorer,
+)
 from phri_envs.robots.registry import get_robot, load_entry_point, robot_names
 
 
@@ -55,6 +61,13 @@ def default_objective(robot: str, controller: str) -> str:
     """The adversary envs' default objective: a missed detection against a controller with
     a collision detector (the KR5's supervisor), the dissipated energy otherwise."""
     return "missed_detection" if has_detector(robot, controller) else "impact_energy"
+
+
+def _plugin(name: str, factory: str) -> Any:
+    """The ``phri_envs.bench.controllers.Controller`` of a plug-in."""
+    from phri_envs.bench.controllers import Controller
+
+    return Controller(name, factory)
 
 #: Episode length of a trial (s): the adversary envs' default, so that a trial costs the
 #: env steps of one adversary episode.
@@ -70,14 +83,19 @@ class Target:
         objective: one of the adversary envs' ``OBJECTIVES``; default per robot and
             controller (:func:`default_objective`).
         controller: one of ``robot_controllers(robot)`` (``RobotSpec.adversary_controllers``);
-            default the first (the shielded system: ``"paper_supervisor"``, ``"energy_qp"``).
+            default the first (the shielded system: ``"paper_supervisor"``, ``"energy_qp"``);
+            with ``controller_factory``, the plug-in's name.
         episode_duration_s: episode length (s), in (0, 600].
         distance_sensing: the LWR4 env's ``distance_sensing`` (``"depth"`` or ``"oracle"``);
             ignored for the KR5.
+        controller_factory: a controller plug-in, ``"module:factory"``
+            (``phri_envs.bench.controllers``: ``factory(env) -> (env, policy)``) run instead of
+            a robot side of the registry; None: the registry's ``controller``.
 
     Raises:
-        ValueError: an unknown robot, objective or controller, a detection objective with a
-            controller that has no detector, or a duration out of range.
+        ValueError: an unknown robot, objective or controller, a plug-in that does not load
+            or declares other robots, a detection objective with a controller that has no
+            detector, or a duration out of range.
     """
 
     robot: str
@@ -85,17 +103,56 @@ class Target:
     controller: str | None = None
     episode_duration_s: float = EPISODE_DURATION_S
     distance_sensing: str = "depth"
+    controller_factory: str | None = None
 
     def __post_init__(self) -> None:
         with_env = [n for n in robot_names() if get_robot(n).env_id is not None]
         if self.robot not in with_env:
             raise ValueError(f"robot: unknown {self.robot!r}; valid choices: {sorted(with_env)}")
+        if self.controller_factory is not None:
+            self._check_plugin()
+            self._check_duration_and_sensing()
+            return
         if self.controller is None:
             object.__setattr__(self, "controller", robot_controllers(self.robot)[0])
         if self.objective is None:
             object.__setattr__(self, "objective",
                                default_objective(self.robot, str(self.controller)))
         check_objective_and_robot(self.robot, str(self.objective), str(self.controller))
+        self._check_duration_and_sensing()
+
+    def _check_plugin(self) -> None:
+        """The plug-in's name, load, robots and objective (``controller_factory``)."""
+        from phri_envs.bench.controllers import ControllerError
+
+        if self.controller is None or self.controller in robot_controllers(self.robot):
+            raise ValueError(f"controller: a plug-in needs a name of its own, not "
+                             f"{self.controller!r} (the {self.robot}'s controllers: "
+                             f"{robot_controllers(self.robot)})")
+        try:
+            plugin = _plugin(str(self.controller), str(self.controller_factory))
+            robots = plugin.declared_robots()
+            detects = plugin.detects_collisions
+        except ValueError as error:  # ControllerError too
+            reason = error.reason if isinstance(error, ControllerError) else str(error)
+            raise ValueError(f"controller: {self.controller!r}: {reason}") from None
+        if robots is not None and self.robot not in robots:
+            raise ValueError(f"controller: {self.controller!r} is for {list(robots)}, not the "
+                             f"{get_robot(self.robot).title} ({self.robot!r})")
+        if self.objective is None:  # as default_objective for the registry's controllers
+            object.__setattr__(self, "objective",
+                               "missed_detection" if detects else "impact_energy")
+        if self.objective not in OBJECTIVES:
+            raise ValueError(f"objective: unknown {self.objective!r}; valid choices: "
+                             f"{OBJECTIVES}")
+        if self.objective in DETECTION_OBJECTIVES and not detects:
+            valid = [o for o in OBJECTIVES if o not in DETECTION_OBJECTIVES]
+            raise ValueError(f"objective: {self.objective!r} scores a collision detector, "
+                             f"which controller {self.controller!r} does not declare "
+                             f"(detects_collisions = True on its factory); valid choices "
+                             f"with it: {valid}")
+
+    def _check_duration_and_sensing(self) -> None:
         duration = self.episode_duration_s
         if isinstance(duration, bool) or not (isinstance(duration, (int, float))
                                               and 0.0 < duration <= 600.0):
@@ -117,10 +174,14 @@ class Target:
         return kwargs
 
     def to_dict(self) -> dict[str, Any]:
-        """The target as plain data (:meth:`from_dict` inverts it)."""
-        return {"robot": self.robot, "objective": self.objective,
+        """The target as plain data (:meth:`from_dict` inverts it; ``controller_factory``
+        only for a plug-in)."""
+        data = {"robot": self.robot, "objective": self.objective,
                 "controller": self.controller, "episode_duration_s": self.episode_duration_s,
                 "distance_sensing": self.distance_sensing}
+        if self.controller_factory is not None:
+            data["controller_factory"] = self.controller_factory
+        return data
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> Target:
@@ -131,8 +192,11 @@ class Target:
 def make_system(target: Target, scenario: Scenario | None, render_mode: str | None = None
                 ) -> tuple[gym.Env, Callable[[dict[str, np.ndarray]], np.ndarray]]:
     """``gym.make(target.env_id, scenario=...)`` under the target's controller: the env (in
-    its shield, if the controller has one) and the paper policy that drives it."""
+    its shield, if the controller has one) and the paper policy that drives it; for a
+    plug-in, what its factory makes of the env."""
     env = gym.make(target.env_id, render_mode=render_mode, **target.env_kwargs(scenario))
+    if target.controller_factory is not None:
+        return _plugin(str(target.controller), target.controller_factory).build(env)
     shield = get_robot(target.robot).adversary_controller(str(target.controller))
     if shield is not None:
         env = load_entry_point(shield)(env)

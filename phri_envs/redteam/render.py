@@ -118,8 +118,8 @@ def findings_gif(data: dict[str, Any], path: Path, count: int = 3, fps: float = 
                  width: int = 320, height: int = 240) -> Path | None:
     """A GIF of the best ``count`` trials of a ``results.json`` dict (None if none ran)."""
     target = Target.from_dict({k: data[k] for k in ("robot", "objective", "controller",
-                                                    "episode_duration_s",
-                                                    "distance_sensing")})
+                                                    "episode_duration_s", "distance_sensing",
+                                                    "controller_factory") if k in data})
     by_number = {t["number"]: t for t in data["trials"]}
     panels = []
     for rank, number in enumerate(data["top"][:count], start=1):

@@ -3,7 +3,8 @@
 ``results.json`` (strict JSON)::
 
     {"backend": "ray" | "local", "address": ..., "objective": ..., "robot": ..., "controller":
-     ..., "env_id": ..., "episode_duration_s": ..., "sampler": ..., "seed": ..., "budget": ...,
+     ..., "controller_factory": None or "module:factory" (a plug-in), "env_id": ...,
+     "episode_duration_s": ..., "sampler": ..., "seed": ..., "budget": ...,
      "workers": ..., "batch_size": ..., "episodes_per_trial": ..., "command": ...,
      "versions": {...}, "timing": {...},
      "trials": [{"number": int, "score": float, "scenario": <Scenario.to_dict()>,
@@ -84,6 +85,7 @@ def results_dict(result: SearchResult, backend: str, address: str | None, comman
         "objective": target.objective,
         "robot": target.robot,
         "controller": target.controller,
+        "controller_factory": target.controller_factory,
         "env_id": target.env_id,
         "episode_duration_s": target.episode_duration_s,
         "distance_sensing": target.distance_sensing,

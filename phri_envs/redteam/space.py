@@ -162,12 +162,13 @@ class TaskSweep:
 def task_sweep(target: Target) -> TaskSweep:
     """Record the nominal motion (:class:`TaskSweep`) of ``target``'s robot and controller."""
     return _task_sweep(target.robot, str(target.controller), float(target.episode_duration_s),
-                       target.distance_sensing)
+                       target.distance_sensing, target.controller_factory)
 
 
 @functools.lru_cache(maxsize=8)
-def _task_sweep(robot: str, controller: str, duration_s: float, sensing: str) -> TaskSweep:
-    target = Target(robot, None, controller, duration_s, sensing)
+def _task_sweep(robot: str, controller: str, duration_s: float, sensing: str,
+                controller_factory: str | None = None) -> TaskSweep:
+    target = Target(robot, None, controller, duration_s, sensing, controller_factory)
     env, policy = make_system(target, None)
     base = env.unwrapped
     view = RobotView(base.model, base.robot_spec)

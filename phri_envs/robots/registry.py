@@ -45,6 +45,7 @@ __all__ = [
     "ROBOT_REGISTRY",
     "RobotSpec",
     "TaskSpec",
+    "WrongRobotError",
     "get_robot",
     "load_entry_point",
     "make_world",
@@ -66,6 +67,13 @@ def load_entry_point(reference: str) -> Any:
     for part in attribute.split("."):
         target = getattr(target, part)
     return target
+
+
+class WrongRobotError(ValueError):
+    """Something made for some robots was given another robot's env: a shield whose robot
+    is not in ``RobotSpec.shields``, the paper policy of a robot that has none. A ValueError;
+    its message names both robots. ``phri-bench`` reads it as "this controller does not
+    apply to this robot" (``phri_envs.bench.controllers``)."""
 
 
 @dataclass(frozen=True)
@@ -266,12 +274,12 @@ class RobotSpec:
         """The paper's nominal controller for ``env`` (a phri_envs env of this robot).
 
         Raises:
-            ValueError: the robot has no paper policy.
+            WrongRobotError: the robot has no paper policy.
         """
         if self.paper_policy is None:
-            raise ValueError(f"env: no paper policy for the {self.title} (robot "
-                             f"{self.name!r}); robots with one: "
-                             f"{[n for n, s in ROBOT_REGISTRY.items() if s.paper_policy]}")
+            raise WrongRobotError(f"env: no paper policy for the {self.title} (robot "
+                                  f"{self.name!r}); robots with one: "
+                                  f"{[n for n, s in ROBOT_REGISTRY.items() if s.paper_policy]}")
         return load_entry_point(self.paper_policy)(env)
 
     def make_paper_scenario(self) -> Any:
@@ -287,14 +295,15 @@ class RobotSpec:
         return load_entry_point(self.paper_scenario)()
 
     def check_shield(self, shield: type) -> None:
-        """Raise ValueError unless a shield of class ``shield`` (or a base of it) applies."""
+        """Raise :class:`WrongRobotError` (a ValueError) unless a shield of class ``shield``
+        (or a base of it) applies."""
         names = {cls.__name__ for cls in shield.__mro__}
         if not names & set(self.shields):
             fits = ", ".join(f"the {s.title} ({n!r})" for n, s in ROBOT_REGISTRY.items()
                              if names & set(s.shields))
-            raise ValueError(f"env: {shield.__name__} needs an env of a robot it applies to "
-                             f"({fits or 'none registered'}), got one of the {self.title} "
-                             f"(robot {self.name!r})")
+            raise WrongRobotError(f"env: {shield.__name__} needs an env of a robot it applies "
+                                  f"to ({fits or 'none registered'}), got one of the "
+                                  f"{self.title} (robot {self.name!r})")
 
     def adversary_controller(self, name: str) -> str | None:
         """The shield entry point of the adversary's robot side ``name`` (None: none).

@@ -28,13 +28,7 @@ import gymnasium as gym
 import numpy as np
 
 from phri_envs.control.supervisor import KR5Supervisor, SupervisorParams
-from phri_envs.metrics.detection_scoring import (
-    DETECTION_WINDOW_S,
-    Detection,
-    GroundTruthContact,
-    ground_truth_from_labels,
-    score_detections,
-)
+from phri_envs.metrics.detection_scoring import DETECTION_WINDOW_S, EpisodeDetections
 
 #: The observation entries the supervisor reads.
 _SUPERVISOR_SIGNALS = ("q_rad", "motor_current_abs_a", "wrench_sensor")
@@ -73,12 +67,10 @@ class DetectorShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
             tool_com_sensor_m=tuple(float(x) for x in interface.tool_com_in_sensor_m),
         )
         self.supervisor = KR5Supervisor(spec.robot_model(), params)
-        self._end_effector = frozenset(spec.end_effector_bodies)
         self.window_s = window_s
+        self._scoring = EpisodeDetections(spec.end_effector_bodies, window_s)
         self._obs: dict[str, np.ndarray] | None = None
         self._t_s = 0.0
-        self._detections: list[Detection] = []
-        self._contacts: list[GroundTruthContact] = []
         self._last_finite: dict[str, np.ndarray] = {}
 
     def reset(self, **kwargs: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
@@ -88,8 +80,7 @@ class DetectorShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.supervisor.reset(*self._finite_signals(obs)[0])
         self._obs = obs
         self._t_s = 0.0
-        self._detections = []
-        self._contacts = []
+        self._scoring.reset()
         info.update(detection="none", supervisor_mode=self.supervisor.mode, shield_active=False,
                     sensor_frame_held=False)
         return obs, info
@@ -116,31 +107,18 @@ class DetectorShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
         obs = self._obs
         signals, held = self._finite_signals(obs)
         out = self.supervisor.step(*signals, np.asarray(action, dtype=float))
-        if out.detection != "none":
-            self._detections.append(Detection(self._t_s, out.detection))
         command = np.clip(out.command_rad_s, self.action_space.low, self.action_space.high)
         obs, reward, terminated, truncated, info = self.env.step(command.astype(np.float32))
+        self._scoring.record(self._t_s, out.detection, info)
         self._t_s += self.env.unwrapped.dt
-        for event in info.get("contact_events_started", ()):
-            self._contacts.append(GroundTruthContact(
-                onset_s=float(event["onset_s"]),
-                end_s=None,
-                intent=str(event["intent"]),
-                robot_body=str(event["robot_body"]),
-                during_collaboration=bool(event.get("during_collaboration", False)),
-                human=int(event.get("human", -1)),
-                end_effector_bodies=self._end_effector,
-            ))
         self._obs = obs
         info.update(detection=out.detection, supervisor_mode=out.mode,
                     shield_active=out.overridden, sensor_frame_held=held)
         if terminated or truncated:
             runner = getattr(self.env.unwrapped, "runner", None)
-            labels = runner.labels() if runner is not None else []
-            truth = ground_truth_from_labels(labels, self._contacts)
-            scores = score_detections(truth, self._detections, self.window_s)
             metrics = dict(info.get("episode_metrics", {}))
-            metrics["detection"] = {name: s.as_dict() for name, s in scores.items()}
+            metrics["detection"] = self._scoring.scores(runner.labels() if runner is not None
+                                                        else [])
             metrics["detection_window_s"] = self.window_s
             info["episode_metrics"] = metrics
         return obs, reward, terminated, truncated, info
