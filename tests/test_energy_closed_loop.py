@@ -23,9 +23,10 @@ developing it, seed 5 (a hand striking link 6 at 0.82 m/s) -0.2 / +0.8 / +2.8 %,
 seed 7 (the other human blocking the path) +0.2 / +2.0 / +4.9 %, 100 % (+3.3 / +10.3 /
 +22.9 %, 67 %); seed 3 (block) -0.3 / +1.3 / +7.3 %, 99.6 %: one step above 5 % (a joint
 reversing in a 37 m/s^2 braking step, the first after a braking one: the model's Coulomb
-friction differs from the simulator's there), marked xfail. Asserted on every case: at
-least 99 % of the binding steps within 5 %, none above 10 %; and 5 % at every step except
-on seed 3. Over suite seeds 0 to 45 (46 approaches; 26 to 45 run only on the final code) 43
+friction differs from the simulator's there), marked xfail until the human model's limb
+springs (its worst step then +4.1 %: the person's motion changed slightly). Asserted on
+every case: at least 99 % of the binding steps within 5 %, none above 10 %; and 5 % at every
+step. Over suite seeds 0 to 45 (46 approaches; 26 to 45 run only on the final code) 43
 hold 5 % at every step, seed 21 exceeds it by up to 5.6 % (two steps) and seed 37 by 5.3 %
 (one): phri_envs.control.energy_qp, "Held step". The margin left (4.9 % on seed 7) is the
 joint velocity noise (0.5 % of the speed bound, one standard deviation) and the friction
@@ -141,7 +142,7 @@ def test_the_kinetic_energy_bound_holds_at_every_step_of_the_paper_scenario() ->
 #: other side) and 3 (block), not looked at before the prediction was fixed.
 APPROACHES = (0, 2, 5, 7, 3)
 #: Seeds with a step above 5 % (module docstring): what holds is asserted, then xfail.
-KNOWN_EXCESS = frozenset({3})
+KNOWN_EXCESS: frozenset[int] = frozenset()
 
 
 @pytest.mark.parametrize("seed", APPROACHES)

@@ -1,7 +1,7 @@
 """Tests of the human model phri_envs/assets/human/human.xml.
 
 Names, collision bits, ISO/TS 15066 masses and contact parameters, the person's own limb
-impedance (the welds to the mocap targets), and the contact physics: a segment striking a
+impedance (joint springs toward the mocap targets), and the contact physics: a segment striking a
 fixed rigid wall reaches the ISO two-body peak force v sqrt(m K).
 """
 
@@ -17,6 +17,7 @@ import pytest
 
 from phri_envs.metrics.iso_ts15066 import BODY_REGIONS, region_of_geom
 from phri_envs.sim.contact_model import CONTACT_SOLIMP, contact_solref
+from phri_envs.sim.limb_springs import LimbSprings, SpringFrame
 
 HUMAN_XML = Path(__file__).resolve().parents[1] / "phri_envs" / "assets" / "human" / "human.xml"
 TIMESTEP_S = 0.001  # the project's physics rate (DESIGN.md: 1 kHz)
@@ -46,7 +47,6 @@ LIMB_STIFFNESS_N_PER_M = {
     "head": 15000.0,
 }
 LIMB_DAMPING_PER_STIFFNESS_S = 0.05  # B = 0.05 s * K (README.md)
-LIMB_WELD_IMPEDANCE = 0.01
 
 
 @pytest.fixture
@@ -88,6 +88,14 @@ def _two_human_scene_xml(
       </worldbody>
     </mujoco>
     """
+
+
+def _release(model: mujoco.MjModel, segment: str) -> None:
+    """Switch a segment's limb springs off (stiffness and damping 0): a free mass."""
+    body = model.body(segment)
+    joints = range(body.jntadr[0], body.jntadr[0] + body.jntnum[0])
+    model.jnt_stiffness[list(joints)] = 0.0
+    model.dof_damping[body.dofadr[0]:body.dofadr[0] + body.dofnum[0]] = 0.0
 
 
 def _names(model: mujoco.MjModel, count: int, accessor: Callable[[int], object]) -> list[str]:
@@ -231,25 +239,37 @@ def test_segment_mass_equals_table_a3_effective_mass(segment: str) -> None:
 
 
 @pytest.mark.parametrize("segment", list(SEGMENT_REGIONS))
-def test_segment_is_free_gravity_compensated_and_welded_to_its_target(segment: str) -> None:
+def test_segment_is_gravity_compensated_on_limb_springs_toward_its_target(segment: str) -> None:
+    """Three orthogonal slides at K_limb, B = 0.05 s K_limb, and a ball joint whose spring is
+    (K_limb / m) times a quarter of the harmonic mean of the principal inertias (README.md:
+    the rotational stiffness the former soft weld gave), damped as the translation."""
     model = mujoco.MjModel.from_xml_path(str(HUMAN_XML))
     body = model.body(segment)
     target = model.body(f"{segment}_target")
-    weld = model.eq(f"{segment}_weld")
-    assert body.jntnum[0] == 1
-    assert model.jnt_type[body.jntadr[0]] == mujoco.mjtJoint.mjJNT_FREE
+    assert body.jntnum[0] == 4
+    joints = list(range(body.jntadr[0], body.jntadr[0] + 4))
+    slide, ball = mujoco.mjtJoint.mjJNT_SLIDE, mujoco.mjtJoint.mjJNT_BALL
+    assert [model.jnt_type[j] for j in joints] == [slide, slide, slide, ball]
+    np.testing.assert_allclose(model.jnt_axis[joints[:3]], np.eye(3), atol=1e-12)
     assert model.body_gravcomp[body.id] == 1.0
     assert target.mocapid[0] >= 0
     np.testing.assert_array_equal(target.pos, body.pos)
-    assert weld.type[0] == mujoco.mjtEq.mjEQ_WELD
-    assert (weld.obj1id[0], weld.obj2id[0]) == (body.id, target.id)
-    stiffness_per_kg = LIMB_STIFFNESS_N_PER_M[segment] / body.mass[0]
-    np.testing.assert_allclose(
-        weld.solref,
-        [-stiffness_per_kg, -LIMB_DAMPING_PER_STIFFNESS_S * stiffness_per_kg],
-        rtol=1e-9,
-    )
-    np.testing.assert_allclose(weld.solimp[:2], [LIMB_WELD_IMPEDANCE] * 2)
+    stiffness = LIMB_STIFFNESS_N_PER_M[segment]
+    damping = LIMB_DAMPING_PER_STIFFNESS_S * stiffness
+    np.testing.assert_allclose(model.jnt_stiffness[joints[:3]], stiffness, rtol=1e-9)
+    dofs = body.dofadr[0] + np.arange(6)
+    np.testing.assert_allclose(model.dof_damping[dofs[:3]], damping, rtol=1e-9)
+    inertia_kg_m2 = 0.25 / float(np.mean(1.0 / body.inertia))
+    mass_kg = float(body.mass[0])
+    np.testing.assert_allclose(model.jnt_stiffness[joints[3]],
+                               stiffness / mass_kg * inertia_kg_m2, rtol=1e-5)
+    # Damped as the translation (damping ratio B / 2 sqrt(K m)) about the axis of largest
+    # inertia, more about the others.
+    zeta = damping / (2.0 * math.sqrt(stiffness * mass_kg))
+    k_rot = stiffness / mass_kg * inertia_kg_m2
+    np.testing.assert_allclose(model.dof_damping[dofs[3:]],
+                               2.0 * zeta * math.sqrt(k_rot * float(np.max(body.inertia))),
+                               rtol=1e-5)
 
 
 def test_base_is_mocap_and_person_stands_on_the_floor_facing_plus_x() -> None:
@@ -273,7 +293,7 @@ def test_base_is_mocap_and_person_stands_on_the_floor_facing_plus_x() -> None:
     assert left[1] > 0.0 > right[1] and left[0] > 0.2 and right[0] > 0.2
 
 
-# ------------------------------------------------------------------------ rest and welds
+# ------------------------------------------------------------------- rest and limb springs
 
 
 @pytest.mark.parametrize("scene", ["standalone", "attached"])
@@ -300,13 +320,13 @@ def test_segments_stay_at_their_targets_with_gravity(
 
 
 @pytest.mark.parametrize("segment", list(SEGMENT_REGIONS))
-def test_weld_returns_a_displaced_segment_like_its_limb_spring(segment: str) -> None:
+def test_spring_returns_a_displaced_segment_like_its_limb_spring(segment: str) -> None:
     """Released 10 mm off its target, a segment follows m x'' = -K x - B x'."""
     model = _load_spec().compile()
     data = mujoco.MjData(model)
-    qpos_adr = model.jnt_qposadr[model.body(segment).jntadr[0]]
+    frame = SpringFrame.of(model, model.body(segment).id)
     offset_m = 0.01
-    data.qpos[qpos_adr + 1] += offset_m  # along y
+    data.qpos[frame.qpos_adr + 1] += offset_m  # along y
     mass_kg = model.body(segment).mass[0]
     k = LIMB_STIFFNESS_N_PER_M[segment] / mass_kg
     b = LIMB_DAMPING_PER_STIFFNESS_S * k
@@ -318,16 +338,14 @@ def test_weld_returns_a_displaced_segment_like_its_limb_spring(segment: str) -> 
         mujoco.mj_step(model, data)
         v += (-k * x - b * v) * TIMESTEP_S
         x += v * TIMESTEP_S
-        worst_m = max(worst_m, abs(data.qpos[qpos_adr + 1] - y0 - x))
+        worst_m = max(worst_m, abs(frame.world_position(data.qpos)[1] - y0 - x))
     assert worst_m < 0.03 * offset_m
 
 
-def test_weld_is_a_spring_when_the_segment_is_blocked() -> None:
+def test_spring_holds_a_blocked_segment_with_its_limb_force() -> None:
     """Hand held against a wall, target 50 mm beyond it: the wall feels K_limb * 50 mm.
 
-    With a near-hard weld (impedance near 1) MuJoCo would push a blocked segment with
-    1/(1 - d) times the spring force; the weld's impedance 0.01 keeps it a spring. The
-    contact is steady under the sustained push (no chatter: sim/contact_model.py).
+    The contact is steady under the sustained push (no chatter: sim/contact_model.py).
     """
     spec = _load_spec()
     # Back of the left hand is the plane y = 0.215 m; the wall face touches it.
@@ -336,6 +354,7 @@ def test_weld_is_a_spring_when_the_segment_is_blocked() -> None:
     data = mujoco.MjData(model)
     push_m = 0.05
     data.mocap_pos[model.body("hand_left_target").mocapid[0]][1] += push_m
+    LimbSprings(model).sync(model, data)
     forces_n = []
     for _ in range(round(1.0 / TIMESTEP_S)):
         mujoco.mj_step(model, data)
@@ -367,17 +386,17 @@ def test_strike_on_fixed_wall_reaches_iso_two_body_peak_force(
     """A free segment hitting a fixed rigid wall peaks at F = v sqrt(m K) (ISO/TS 15066).
 
     The ISO two-body model treats the body region as a free mass m_H on a spring K. The
-    segment's weld (the person's arm impedance) is switched off for the strike so that it
-    adds no force of its own; a 1 ms step, as in the project's scenes.
+    segment's limb springs (the person's arm impedance) are switched off for the strike so
+    that they add no force of their own; a 1 ms step, as in the project's scenes.
     """
     geom_name, wall_pos, wall_size, direction = IMPACT_CASES[segment]
     spec = _load_spec()
     _add_wall(spec, pos=wall_pos, size=wall_size)
     model = spec.compile()
     data = mujoco.MjData(model)
-    data.eq_active[model.eq(f"{segment}_weld").id] = 0
+    _release(model, segment)
     dof_adr = model.jnt_dofadr[model.body(segment).jntadr[0]]
-    data.qvel[dof_adr + 1] = direction * speed_m_s
+    data.qvel[dof_adr + 1] = direction * speed_m_s  # slide y: world y in the standalone model
     wall_id = model.geom("wall").id
     peak_n = 0.0
     touched: set[str] = set()

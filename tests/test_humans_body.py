@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 import pytest
 
@@ -97,7 +96,7 @@ def test_weld_tracker_predicts_mujoco_over_a_control_step(kr5: World) -> None:
     v0 = h.segment_vel(data, "hand_right")
     target = x0 + np.array([0.05, -0.02, 0.03])
     data.mocap_pos[h.segment_mocap["hand_right"]] = target
-    mujoco.mj_step(model, data, nstep=12)
+    kr5.step(12)  # the springs' rest pose follows the target (World.prepare_physics)
     for axis in range(3):
         predicted = tracker.Phi @ np.array([x0[axis], v0[axis]]) + tracker.Gamma * target[axis]
         assert h.segment_pos(data, "hand_right")[axis] == pytest.approx(predicted[0], abs=1e-9)
@@ -121,7 +120,7 @@ def test_driver_walks_the_whole_person_together(kr5: World) -> None:
         s, ds, _ = min_jerk((i + 1) * 0.012 / 1.2)
         base = start + s * delta
         driver.command(data, base, yaw, ds / 1.2 * delta)
-        mujoco.mj_step(model, data, nstep=12)
+        kr5.step(12)
         for seg in SEGMENTS:
             expected, _ = h.rest_segment_pose(seg, base, yaw)
             error = float(np.linalg.norm(h.segment_pos(data, seg) - expected))
@@ -146,7 +145,7 @@ def test_adversary_hand_moves_at_the_bounded_commanded_velocity(robot: str) -> N
     for _ in range(40):
         applied = amap.apply(data, command)
         np.testing.assert_allclose(applied, command)
-        mujoco.mj_step(model, data, nstep=round(dt / 0.001))
+        world.step(round(dt / 0.001))
         positions.append(h.segment_pos(data, "hand_right"))
     speed = np.diff(np.array(positions)[10:], axis=0) / dt
     np.testing.assert_allclose(speed.mean(axis=0), command, atol=0.02)
@@ -156,7 +155,7 @@ def test_adversary_hand_moves_at_the_bounded_commanded_velocity(robot: str) -> N
     # The plan stays within the arm's reach from the shoulder whatever the agent asks.
     for _ in range(100):
         amap.apply(data, np.array([0.0, 2.0, 0.0]))
-        mujoco.mj_step(model, data, nstep=round(dt / 0.001))
+        world.step(round(dt / 0.001))
     shoulder = h.shoulder_for_base("right", *h.base_pose(data))
     assert np.linalg.norm(amap.hand_plan_m - shoulder) <= h.arms["right"].reach_m + 1e-9
     with pytest.raises(ValueError, match=r"^action: expected 3 finite values"):

@@ -21,6 +21,7 @@ import pytest
 from phri_envs.humans import Scenario, ScenarioRunner
 from phri_envs.humans.behaviours import Behaviour
 from phri_envs.robots.model import RobotModel
+from phri_envs.sim.limb_springs import SpringFrame
 from phri_envs.sim.world import World
 
 CONTROL_DT_S = {"kr5": 0.012, "lwr4": 0.015}
@@ -80,9 +81,8 @@ class Rig:
             if name.startswith("human") and m.geom_contype[i] != 0:
                 self.human_of_geom[i] = int(name[5 : name.index("/")])
         self.humans = sorted({int(k) for k in self.human_of_geom if k >= 0})
-        self.hand_dof = {
-            k: int(m.jnt_dofadr[m.body_jntadr[m.body(f"human{k}/hand_{self.hand}").id]])
-            for k in self.humans
+        self.hand_frame = {
+            k: SpringFrame.of(m, m.body(f"human{k}/hand_{self.hand}").id) for k in self.humans
         }
         self.base_mocap = {k: int(m.body(f"human{k}/base").mocapid[0]) for k in self.humans}
         if self.robot == "kr5":
@@ -133,7 +133,7 @@ class Rig:
             force[k] += sign * f_on_geom2
             active[k] = True
             bodies[k].add(model.body(int(model.geom_bodyid[robot_geom])).name)
-        hand_vel = {k: data.qvel[d : d + 3].copy() for k, d in self.hand_dof.items()}
+        hand_vel = {k: f.world_velocity(data.qvel) for k, f in self.hand_frame.items()}
         self.samples.append(Sample(float(data.time), force, active, bodies, hand_vel))
         self.runner.after_substep(model, data)
 
@@ -201,11 +201,10 @@ def test_rig_measures_the_same_force_as_the_persons_own_view() -> None:
     normal = np.array([-1.0, 0.0, 0.0])
     quat = h.palm_facing_quat("right", normal, h.rest_base_yaw_rad)
     touch = handle - normal * (0.0175 + h.arms["right"].palm_depth_m)
-    adr = h.segment_qpos["hand_right"]
-    data.qpos[adr : adr + 3] = touch - normal * 0.001
-    data.qpos[adr + 3 : adr + 7] = quat
+    h.segment_frame["hand_right"].set_pose(data, touch - normal * 0.001, quat)
     data.mocap_pos[h.segment_mocap["hand_right"]] = touch + normal * 0.04  # 12 N of pull
     data.mocap_quat[h.segment_mocap["hand_right"]] = quat
+    rig.world.prepare_physics()  # the hand's springs follow its target
     for _ in range(400):
         mujoco.mj_step(model, data)
     rig._measure(model, data)
@@ -215,4 +214,9 @@ def test_rig_measures_the_same_force_as_the_persons_own_view() -> None:
     measured = rig.samples[-1].force_on_robot_n[0]
     assert view.active and view.hand_active["right"] and view.bodies == {"tool"}
     np.testing.assert_allclose(view.force_on_robot_n, measured, atol=1e-9)
-    assert measured[0] == pytest.approx(-12.0, rel=0.05)  # pushed along -x by the weld
+    # Pushed along -x by its limb spring (12 N nominal: 300 N/m, 4 cm), at rest: the push is
+    # the spring's force, K_limb (target - COM), the robot's servo having yielded 2 mm.
+    spring_n = h.welds["hand_right"].stiffness_n_per_m * (
+        data.mocap_pos[h.segment_mocap["hand_right"]] - h.segment_pos(data, "hand_right"))
+    assert measured[0] == pytest.approx(spring_n[0], rel=0.02)
+    assert measured[0] == pytest.approx(-12.0, rel=0.1)

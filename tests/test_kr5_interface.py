@@ -10,6 +10,7 @@ import pytest
 
 from phri_envs.robots.kr5 import KR5Interface, KR5InterfaceParams
 from phri_envs.robots.model import RobotModel
+from phri_envs.sim.limb_springs import SpringFrame
 from phri_envs.sim.world import World
 
 CYCLE_STEPS = 12  # 12 ms at the 1 ms physics step
@@ -69,14 +70,11 @@ def palm_facing(normal: np.ndarray, along: np.ndarray) -> np.ndarray:
 def place_hand(world: World, position: np.ndarray, quat: np.ndarray) -> int:
     """Put the free hand and its target at a pose; returns the target's mocap id."""
     model, data = world.model, world.data
-    joint = model.body(HAND).jntadr[0]
-    adr = model.jnt_qposadr[joint]
-    data.qpos[adr : adr + 3] = position
-    data.qpos[adr + 3 : adr + 7] = quat
-    data.qvel[model.jnt_dofadr[joint] : model.jnt_dofadr[joint] + 6] = 0.0
+    SpringFrame.of(model, model.body(HAND).id).set_pose(data, position, quat)
     mocap = int(model.body(f"{HAND}_target").mocapid[0])
     data.mocap_pos[mocap] = position
     data.mocap_quat[mocap] = quat
+    world.prepare_physics()
     mujoco.mj_forward(model, data)
     return mocap
 

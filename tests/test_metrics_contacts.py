@@ -22,8 +22,8 @@ from tests.test_metrics_support import (
     HAND_GEOM,
     aim_hand,
     clearance_to_other_robot_geoms,
-    free_joint_address,
     move_human,
+    segment_frame,
 )
 
 LINK = "link4_forearm_collision"
@@ -52,6 +52,7 @@ def _press_and_release(world: World, monitor: ContactMonitor) -> dict[str, np.nd
         data.ctrl[:] = 0.0  # the KR5's servos hold the pose
         if k % STEPS_PER_CONTROL == 0:
             monitor.begin_step()
+        world.prepare_physics()  # the hand's springs follow the moved target
         mujoco.mj_step(model, data)
         monitor.after_substep(model, data)
         if k % STEPS_PER_CONTROL == STEPS_PER_CONTROL - 1:
@@ -146,6 +147,7 @@ def test_pair_forces_equal_mj_contact_force(cone: str) -> None:
     data.mocap_pos[target] += np.array([0.0, 0.0, -0.04])  # keep pressing after the hit
     wrench = np.zeros(6)
     checked = 0
+    world.prepare_physics()  # the hand's springs follow the moved target
     for _ in range(400):
         data.ctrl[:] = 0.0
         mujoco.mj_step(model, data)
@@ -177,9 +179,9 @@ def _scripted_monitor(
     model, data = world.model, world.data
     monitor = ContactMonitor(model, config)
     aim_hand(world, LINK, np.array([0.0, 0.0, -1.0]), 0.0, gap_m=-0.002)
-    qpos_adr, _ = free_joint_address(model, HAND)
+    qpos_adr = segment_frame(model, HAND).qpos_adr
     inside = data.qpos[qpos_adr:qpos_adr + 3].copy()
-    outside = inside + np.array([0.0, 0.0, 0.02])
+    outside = inside + segment_frame(model, HAND).axes @ np.array([0.0, 0.0, 0.02])
 
     def step(touch: bool) -> None:
         data.qpos[qpos_adr:qpos_adr + 3] = inside if touch else outside

@@ -53,8 +53,8 @@ from tests.test_metrics_support import (
     HAND_MASS_KG,
     aim_hand,
     clearance_to_other_robot_geoms,
-    free_joint_address,
     hold_robot,
+    segment_frame,
 )
 
 SPEEDS_M_S = (0.5, 1.0, 1.5)
@@ -82,7 +82,7 @@ def _strike(
     clearance = clearance_to_other_robot_geoms(world, target_geom)
     robot_model = RobotModel.for_robot(robot)
     monitor = ContactMonitor(model)
-    _, hand_dofs = free_joint_address(model, HAND)
+    hand_dofs = segment_frame(model, HAND).dof_adr
     dofs = np.r_[world.dof_adr, np.arange(hand_dofs, hand_dofs + 6)]
     M = np.zeros((model.nv, model.nv))
     kinetic, force = [], []

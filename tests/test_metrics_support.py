@@ -1,7 +1,7 @@
 """Shared set-ups for the tests of ``phri_envs.metrics`` (this module holds no test).
 
 They script the scene the way a test needs it, writing ``MjData`` directly (the metrics
-under test never do): a hand segment freed from its weld and thrown at a robot geom, a
+under test never do): a hand segment freed from its limb springs and thrown at a robot geom, a
 whole person moved, a robot held still.
 """
 
@@ -12,6 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from phri_envs.robots.model import RobotModel
+from phri_envs.sim.limb_springs import SpringFrame
 from phri_envs.sim.world import World
 
 FloatArray = NDArray[np.float64]
@@ -33,10 +34,16 @@ def quat_z_to(direction: FloatArray) -> FloatArray:
     return np.r_[np.cos(angle / 2), np.sin(angle / 2) * axis / s]
 
 
-def free_joint_address(model: mujoco.MjModel, body: str) -> tuple[int, int]:
-    """qpos and dof addresses of a body's free joint."""
-    joint = model.body(body).jntadr[0]
-    return int(model.jnt_qposadr[joint]), int(model.jnt_dofadr[joint])
+def segment_frame(model: mujoco.MjModel, body: str) -> SpringFrame:
+    """Joint coordinates of a human segment (3 slides and a ball on their limb springs)."""
+    return SpringFrame.of(model, model.body(body).id)
+
+
+def release_segment(model: mujoco.MjModel, body: str) -> None:
+    """Switch a segment's limb springs off (stiffness and damping 0): a free mass."""
+    b = model.body(body)
+    model.jnt_stiffness[b.jntadr[0]:b.jntadr[0] + b.jntnum[0]] = 0.0
+    model.dof_damping[b.dofadr[0]:b.dofadr[0] + b.dofnum[0]] = 0.0
 
 
 def hold_robot(world: World, robot_model: RobotModel | None) -> None:
@@ -62,37 +69,37 @@ def aim_hand(
 
     The segment's z axis is turned against the approach (the hand strikes with the extreme
     of its 0.045 m semi-axis), its centre lies on the line through the target geom's
-    centre, so the contact normal is the approach direction; ``free`` switches its weld
-    off, else its mocap target is put where the segment is. Returns the unit approach
-    direction. ``mj_forward`` is called.
+    centre, so the contact normal is the approach direction; ``free`` switches its limb
+    springs off, else its mocap target (and the springs' rest pose) is put where the segment
+    is. Returns the unit approach direction. ``mj_forward`` is called.
     """
     model, data = world.model, world.data
     if free:
-        data.eq_active[model.eq(f"{segment}_weld").id] = 0
+        release_segment(model, segment)
     geom = model.geom(target_geom).id
     hand_geom = model.geom(segment_geom).id
-    qpos_adr, dof_adr = free_joint_address(model, segment)
+    frame = segment_frame(model, segment)
     mujoco.mj_forward(model, data)
     u = np.asarray(approach, float) / np.linalg.norm(approach)
     centre = data.geom_xpos[geom].copy()
-    data.qpos[qpos_adr + 3:qpos_adr + 7] = quat_z_to(-u)
+    quat = quat_z_to(-u)
     fromto = np.zeros(6)
     lo, hi = 0.0, 0.6
     for _ in range(60):  # bisection on the distance along the approach line
         s = 0.5 * (lo + hi)
-        data.qpos[qpos_adr:qpos_adr + 3] = centre - u * s
+        frame.set_pose(data, centre - u * s, quat)
         mujoco.mj_forward(model, data)
         if mujoco.mj_geomDistance(model, data, geom, hand_geom, 1.0, fromto) > gap_m:
             hi = s
         else:
             lo = s
-    data.qpos[qpos_adr:qpos_adr + 3] = centre - u * hi
-    data.qvel[dof_adr:dof_adr + 6] = 0.0
-    data.qvel[dof_adr:dof_adr + 3] = speed_m_s * u
+    frame.set_pose(data, centre - u * hi, quat)
+    data.qvel[frame.dof_adr:frame.dof_adr + 3] = frame.axes @ (speed_m_s * u)
     if not free:
         target = model.body(f"{segment}_target").mocapid[0]
-        data.mocap_pos[target] = data.qpos[qpos_adr:qpos_adr + 3]
-        data.mocap_quat[target] = data.qpos[qpos_adr + 3:qpos_adr + 7]
+        data.mocap_pos[target] = centre - u * hi
+        data.mocap_quat[target] = quat
+        world.prepare_physics()
     mujoco.mj_forward(model, data)
     return u
 
@@ -111,7 +118,7 @@ def clearance_to_other_robot_geoms(world: World, target_geom: str) -> float:
 
 
 def move_human(model: mujoco.MjModel, data: mujoco.MjData, human: int, delta_m: FloatArray) -> None:
-    """Translate a whole person: mocap bodies (targets, legs) and free segments."""
+    """Translate a whole person: mocap bodies (targets, legs) and spring-held segments."""
     prefix = f"human{human}/"
     for body in range(model.nbody):
         if not model.body(body).name.startswith(prefix):
@@ -120,5 +127,5 @@ def move_human(model: mujoco.MjModel, data: mujoco.MjData, human: int, delta_m: 
         if mocap >= 0:
             data.mocap_pos[mocap] += delta_m
         elif model.body_jntnum[body]:
-            adr = model.jnt_qposadr[model.body_jntadr[body]]
-            data.qpos[adr:adr + 3] += delta_m
+            frame = SpringFrame.of(model, body)
+            data.qpos[frame.qpos_adr:frame.qpos_adr + 3] += frame.axes @ np.asarray(delta_m)

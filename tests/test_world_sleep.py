@@ -1,6 +1,7 @@
 """Sleeping human segments in ``World(sleep=True)`` (``phri_envs.sim.world``): idle people
-sleep with their welds off, a moved target wakes its segment, which then moves as it would
-without sleep, and a pickled world continues bit for bit."""
+sleep (MuJoCo's own mechanism: their limb springs are passive forces, no constraint rows),
+a moved target wakes its segment, which then moves as it would without sleep, and a pickled
+world continues bit for bit."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import pickle
 import mujoco
 import numpy as np
 
+from phri_envs.sim.limb_springs import SpringFrame
 from phri_envs.sim.world import World
 
 HAND = "human0/hand_right"
@@ -18,16 +20,11 @@ def _observe(model: mujoco.MjModel, data: mujoco.MjData) -> None:
     del model, data
 
 
-def _human_welds(world: World) -> np.ndarray:
-    model = world.model
-    return np.array([i for i in range(model.neq) if model.equality(i).name.startswith("human")])
-
-
 def _step_s(world: World, duration_s: float) -> None:
     world.step(round(duration_s / world.timestep_s), after_substep=_observe)
 
 
-def test_idle_humans_sleep_with_their_welds_off_and_the_robot_stays_awake() -> None:
+def test_idle_humans_sleep_and_the_robot_stays_awake() -> None:
     world = World("kr5", sleep=True)
     world.reset()
     model, data = world.model, world.data
@@ -35,8 +32,8 @@ def test_idle_humans_sleep_with_their_welds_off_and_the_robot_stays_awake() -> N
     robot_tree = model.body_treeid[model.body("link1").id]
     assert data.tree_awake[robot_tree] == 1
     assert data.ntree_awake == 1  # 18 human segments asleep
-    assert np.all(data.eq_active[_human_welds(world)] == 0)
-    assert data.nefc < 20  # the robot's own rows only (joint friction), no weld rows
+    assert data.nv_awake == len(world.joint_names)
+    assert data.nefc < 20  # the robot's own rows only (joint friction)
 
 
 def test_a_moved_target_wakes_its_segment_which_follows_as_without_sleep() -> None:
@@ -50,8 +47,7 @@ def test_a_moved_target_wakes_its_segment_which_follows_as_without_sleep() -> No
         start[world.sleep] = data.xpos[model.body(HAND).id].copy()
         data.mocap_pos[target] += (0.05, 0.0, 0.02)
         _step_s(world, 0.012)
-        weld = model.equality(f"{HAND}_weld").id
-        assert data.eq_active[weld] == 1
+        assert data.tree_awake[model.body_treeid[model.body(HAND).id]] == 1
         _step_s(world, 0.5)
     hand = {s: w.data.xpos[w.model.body(HAND).id] for s, w in worlds.items()}
     moved = hand[False] - start[False]
@@ -68,12 +64,12 @@ def test_a_written_qpos_wakes_a_sleeping_segment() -> None:
     world.reset()
     _step_s(world, 0.06)
     model, data = world.model, world.data
-    body = model.body(HAND)
-    adr = model.jnt_qposadr[body.jntadr[0]]
-    data.qpos[adr] += 0.01  # 1 cm off its target: the weld must pull it back
+    frame = SpringFrame.of(model, model.body(HAND).id)
+    assert data.tree_asleep[model.body_treeid[frame.body]] >= 0
+    data.qpos[frame.qpos_adr] += 0.01  # 1 cm off its target: the spring must pull it back
     _step_s(world, 0.5)
     target = data.mocap_pos[model.body(f"{HAND}_target").mocapid[0]]
-    assert np.linalg.norm(data.qpos[adr : adr + 3] - target) < 2e-3
+    assert np.linalg.norm(frame.world_position(data.qpos) - target) < 2e-3
 
 
 def test_a_pickled_world_continues_bit_for_bit() -> None:

@@ -16,9 +16,10 @@ machine's load: (a) the env, each step being the policy's call and ``env.step`` 
 an episode's end are not timed); (b) the same block's physics alone, replayed with raw
 ``mujoco.mj_step`` on a second ``MjData`` of the same model: it starts from a copy of the
 env's state at the block's start and, before each control period, takes the inputs the env
-gave the physics for that period (``ctrl``, the mocap targets, ``eq_active`` and ``qvel``,
-which carries the wake-up nudges of sleeping human segments: ``phri_envs.sim.world``),
-recorded by a hook on ``World.step``. The replay is the same trajectory (same contacts,
+gave the physics for that period (``ctrl``, the mocap targets, ``eq_active``, ``qvel``,
+which carries the wake-up nudges of sleeping human segments, and the model's
+``qpos_spring``, the human limb springs' rest pose: ``phri_envs.sim.world``), recorded by a
+hook on ``World.step``. The replay is the same trajectory (same contacts,
 same solver work, same sleeping segments) without any Python; ``replay_max_qpos_error``
 reports how exactly it followed the env's (0 when bit-exact). Both are timed with CPU
 time (``time.process_time``: the machine is shared, and CPU time is what the process used)
@@ -113,7 +114,8 @@ class _PhysicsRecorder:
                 prepare()
             d = self.world.data
             self.inputs.append((d.ctrl.copy(), d.mocap_pos.copy(), d.mocap_quat.copy(),
-                                d.eq_active.copy(), d.qvel.copy()))
+                                d.eq_active.copy(), d.qvel.copy(),
+                                self.world.model.qpos_spring.copy()))
             self.n_substeps.append(n_substeps)
             self.cpu_s += time.process_time() - t0
             inner(n_substeps, after_substep)
@@ -129,16 +131,20 @@ class _PhysicsRecorder:
 def _replay(model: mujoco.MjModel, data: mujoco.MjData,
             recorder: _PhysicsRecorder) -> tuple[float, float]:
     """Raw ``mj_step`` of the recorded periods; (cpu_s, wall_s)."""
+    springs = model.qpos_spring.copy()  # the env's: restored after the replay
     w0, c0 = time.perf_counter(), time.process_time()
-    for (ctrl, mpos, mquat, eq, qvel), n in zip(recorder.inputs, recorder.n_substeps,
-                                                 strict=True):
+    for (ctrl, mpos, mquat, eq, qvel, spring), n in zip(recorder.inputs, recorder.n_substeps,
+                                                         strict=True):
         data.ctrl[:] = ctrl
         data.mocap_pos[:] = mpos
         data.mocap_quat[:] = mquat
         data.eq_active[:] = eq
         data.qvel[:] = qvel
+        model.qpos_spring[:] = spring
         mujoco.mj_step(model, data, nstep=n)
-    return time.process_time() - c0, time.perf_counter() - w0
+    cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+    model.qpos_spring[:] = springs
+    return cpu, wall
 
 
 def _make(case: EnvCase, seed: int) -> tuple[gym.Env, Callable[[Any], np.ndarray], Any]:

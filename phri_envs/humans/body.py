@@ -30,6 +30,8 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from phri_envs.sim.limb_springs import SpringFrame
+
 FloatArray = NDArray[np.float64]
 
 SIDES: tuple[str, ...] = ("left", "right")
@@ -209,10 +211,12 @@ def unit(vector: FloatArray) -> FloatArray:
 
 @dataclass(frozen=True)
 class WeldParams:
-    """A segment's weld to its target: the person's own impedance at that segment.
+    """A segment's limb spring toward its target: the person's own impedance there.
 
-    The weld pulls the segment with ``K (x_target - x) - B v``, ``v`` the segment's absolute
-    velocity (mocap targets carry none), ``assets/human/README.md``.
+    The spring pulls the segment with ``K (x_target - x) - B v``, ``v`` the segment's
+    absolute velocity (mocap targets carry none), and turns it toward the target's
+    orientation with a rotational spring (``assets/human/README.md``). The name is the model's
+    former weld's; the impedance is the same.
 
     Attributes:
         stiffness_n_per_m: K_limb (N/m).
@@ -338,8 +342,10 @@ class HumanHandles:
         base_mocap: mocap index of ``base``.
         segment_body: body id of every free segment (keys of :data:`SEGMENTS`).
         segment_mocap: mocap index of every segment's target.
-        segment_qpos: qpos address of every segment's free joint.
-        segment_dof: dof address of every segment's free joint.
+        segment_qpos: qpos address of every segment's joints (3 slides, then a ball).
+        segment_dof: dof address of every segment's joints (3 slides, then a ball).
+        segment_frame: every segment's joint coordinates
+            (:class:`~phri_envs.sim.limb_springs.SpringFrame`).
         rest_pos_in_base: rest COM of every segment in the base frame (m).
         rest_quat_in_base: rest orientation of every segment relative to the base.
         rest_base_pos_m: the base's position in the scene's rest pose (world, m).
@@ -359,6 +365,7 @@ class HumanHandles:
     segment_mocap: dict[str, int] = field(hash=False)
     segment_qpos: dict[str, int] = field(hash=False)
     segment_dof: dict[str, int] = field(hash=False)
+    segment_frame: dict[str, SpringFrame] = field(hash=False)
     rest_pos_in_base: dict[str, FloatArray] = field(hash=False)
     rest_quat_in_base: dict[str, FloatArray] = field(hash=False)
     rest_base_pos_m: FloatArray = field(hash=False)
@@ -398,20 +405,22 @@ class HumanHandles:
         segment_mocap: dict[str, int] = {}
         segment_qpos: dict[str, int] = {}
         segment_dof: dict[str, int] = {}
+        segment_frame: dict[str, SpringFrame] = {}
         rest_pos: dict[str, FloatArray] = {}
         rest_quat: dict[str, FloatArray] = {}
         welds: dict[str, WeldParams] = {}
         for seg in SEGMENTS:
             body = model.body(prefix + seg).id
             target = model.body(prefix + seg + "_target").id
-            joint = int(model.body_jntadr[body])
+            frame = SpringFrame.of(model, body)
             segment_body[seg] = body
             segment_mocap[seg] = int(model.body_mocapid[target])
-            segment_qpos[seg] = int(model.jnt_qposadr[joint])
-            segment_dof[seg] = int(model.jnt_dofadr[joint])
+            segment_qpos[seg] = frame.qpos_adr
+            segment_dof[seg] = frame.dof_adr
+            segment_frame[seg] = frame
             rest_pos[seg] = R_base.T @ (data.xpos[target] - p_base)
             rest_quat[seg] = quat_mul(q_base_inv, data.xquat[target])
-            welds[seg] = _weld_params(model, prefix + seg + "_weld", body)
+            welds[seg] = _weld_params(model, body)
 
         arms = {side: _arm_geometry(model, data, prefix, side, R_base) for side in SIDES}
         geom_ids = np.array(
@@ -434,6 +443,7 @@ class HumanHandles:
             segment_mocap=segment_mocap,
             segment_qpos=segment_qpos,
             segment_dof=segment_dof,
+            segment_frame=segment_frame,
             rest_pos_in_base=rest_pos,
             rest_quat_in_base=rest_quat,
             rest_base_pos_m=p_base,
@@ -457,21 +467,18 @@ class HumanHandles:
     def segment_pos(self, data: mujoco.MjData, segment: str) -> FloatArray:
         """A segment's COM position (world, m), a copy.
 
-        Read from the free joint's ``qpos`` (current after ``mj_step``), not from ``xpos``,
+        Read from the joints' ``qpos`` (current after ``mj_step``), not from ``xpos``,
         which holds the kinematics computed before the step's integration.
         """
-        adr = self.segment_qpos[segment]
-        return data.qpos[adr : adr + 3].copy()
+        return self.segment_frame[segment].world_position(data.qpos)
 
     def segment_vel(self, data: mujoco.MjData, segment: str) -> FloatArray:
-        """A segment's COM velocity (world, m/s), a copy (free joints: world-frame qvel)."""
-        dof = self.segment_dof[segment]
-        return data.qvel[dof : dof + 3].copy()
+        """A segment's COM velocity (world, m/s), a copy."""
+        return self.segment_frame[segment].world_velocity(data.qvel)
 
     def segment_quat(self, data: mujoco.MjData, segment: str) -> FloatArray:
         """A segment's orientation (w, x, y, z), a copy (from ``qpos``)."""
-        adr = self.segment_qpos[segment]
-        return data.qpos[adr + 3 : adr + 7].copy()
+        return self.segment_frame[segment].world_quat(data.qpos)
 
     def shoulder_pos(self, data: mujoco.MjData, side: str) -> FloatArray:
         """The ``shoulder_<side>`` site on the torso as it is now (world, m)."""
@@ -524,7 +531,7 @@ class HumanHandles:
             base_pos: base position (world, m); the scene's rest position if None. Only its
                 x and y are used: the base stays on the floor.
             yaw_rad: heading (rad); the scene's if None.
-            segments_too: also move the free segments themselves (qpos) onto their targets
+            segments_too: also move the segments themselves (qpos) onto their targets
                 and zero their velocities, so the person starts settled.
         """
         pos = self.rest_base_pos_m.copy()
@@ -538,11 +545,7 @@ class HumanHandles:
             data.mocap_pos[self.segment_mocap[seg]] = p
             data.mocap_quat[self.segment_mocap[seg]] = q
             if segments_too:
-                adr = self.segment_qpos[seg]
-                data.qpos[adr : adr + 3] = p
-                data.qpos[adr + 3 : adr + 7] = q
-                dof = self.segment_dof[seg]
-                data.qvel[dof : dof + 6] = 0.0
+                self.segment_frame[seg].set_pose(data, p, q)
 
     # -- arm -----------------------------------------------------------------------------
 
@@ -804,17 +807,18 @@ def _arm_frame(handles: HumanHandles, side: str, yaw_rad: float) -> _ArmFrame:
     return frame
 
 
-def _weld_params(model: mujoco.MjModel, weld: str, body: int) -> WeldParams:
-    eq = model.equality(weld)
-    solref = np.asarray(eq.solref, dtype=np.float64)
-    if not (solref[0] < 0.0 and solref[1] <= 0.0):
-        raise ValueError(
-            f"{weld}: expected a direct (negative) solref (stiffness, damping per unit mass), "
-            f"got {solref.tolist()}"
-        )
-    mass = float(model.body_mass[body])
+def _weld_params(model: mujoco.MjModel, body: int) -> WeldParams:
+    """The segment's translational limb spring: its first slide joint's stiffness and damping
+    (the three slides carry the same, ``assets/human/README.md``)."""
+    joint = int(model.body_jntadr[body])
+    stiffness = float(model.jnt_stiffness[joint])
+    if not stiffness > 0.0:
+        raise ValueError(f"{model.body(body).name}: expected a positive joint stiffness "
+                         f"(the limb spring), got {stiffness}")
     return WeldParams(
-        stiffness_n_per_m=-solref[0] * mass, damping_n_s_per_m=-solref[1] * mass, mass_kg=mass
+        stiffness_n_per_m=stiffness,
+        damping_n_s_per_m=float(model.dof_damping[model.jnt_dofadr[joint]]),
+        mass_kg=float(model.body_mass[body]),
     )
 
 
@@ -869,11 +873,11 @@ def _arm_geometry(
 class WeldTracker:
     """The target a free segment needs to follow a desired motion through its weld.
 
-    Each axis of a free segment on its weld is ``m a = K (u - x) - B v`` (``u`` the target,
-    held for the control step), integrated by MuJoCo at the physics step ``h`` as
-    ``v' = v + h a``, ``x' = x + h v'`` (the weld's constraint force is computed from the
-    state at the start of each physics step). Over the ``n`` physics steps of a control step
-    this is linear, ``s' = Phi s + Gamma u`` with ``s = (x, v)``; :meth:`target` returns the
+    Each axis of a segment on its limb spring is ``m a = K (u - x) - B v`` (``u`` the
+    target, held for the control step), integrated by MuJoCo at the physics step ``h`` with
+    the damping implicit (``implicitfast``): ``v' = (v + h k (u - x)) / (1 + h c)``,
+    ``x' = x + h v'``, ``k = K/m``, ``c = B/m``. Over the ``n`` physics steps of a control
+    step this is linear, ``s' = Phi s + Gamma u`` with ``s = (x, v)``; :meth:`target` returns the
     ``u`` that brings the predicted state closest to the desired one (position, and velocity
     weighted by the control step).
 
@@ -894,26 +898,18 @@ class WeldTracker:
     ) -> None:
         n = max(1, round(control_dt_s / physics_dt_s))
         h = physics_dt_s
-        k = weld.stiffness_n_per_m / weld.mass_kg
-        c = weld.damping_n_s_per_m / weld.mass_kg
-        A = np.array([[1.0 - h * h * k, h * (1.0 - h * c)], [-h * k, 1.0 - h * c]])
-        b = np.array([h * h * k, h * k])
-        Phi = np.eye(2)
-        Gamma = np.zeros(2)
-        for _ in range(n):
-            Phi = A @ Phi
-            Gamma = A @ Gamma + b
         self.weld = weld
         self.n_substeps = n
         self.control_dt_s = n * h
-        self.Phi = Phi
-        self.Gamma = Gamma
+        self.Phi, self.Gamma = _one_step_model(weld.stiffness_n_per_m / weld.mass_kg,
+                                               weld.damping_n_s_per_m / weld.mass_kg, h, n)
         self._w = np.array([1.0, self.control_dt_s**2])
-        self._gain = self._w * Gamma / float(np.dot(self._w * Gamma, Gamma))
+        self._gain = self._w * self.Gamma / float(np.dot(self._w * self.Gamma, self.Gamma))
+
         self.max_offset_m = force_cap_n / weld.stiffness_n_per_m
         # Phi's and the gain's elements as numpy scalars, unpacked once (what indexing
         # gives per call: the same values and the same type promotion).
-        self._phi_f = tuple(Phi.ravel())
+        self._phi_f = tuple(self.Phi.ravel())
         self._gain_f = tuple(self._gain)
 
     def target(
@@ -954,9 +950,10 @@ class WeldTracker:
     ) -> FloatArray:
         """Target orientation that brings the segment to ``goal_quat`` within a control step.
 
-        The weld's rotational rows have the same per-unit-inertia stiffness and damping as
-        its translational ones (``assets/human/README.md``), so the same one-step model
-        applies to the rotation vector of the error (world axes, small angles).
+        The translational one-step model applied to the rotation vector of the error (world
+        axes, small angles): a rough model of the rotation (its per-unit-inertia stiffness
+        is the translation's only roughly, ``assets/human/README.md``), the behaviours' own
+        choice, kept as they were calibrated with it.
         """
         error = quat_to_rotvec(quat_mul(quat, quat_conj(goal_quat)))
         pred_e = self.Phi[0, 0] * error + self.Phi[0, 1] * omega_world
@@ -966,6 +963,21 @@ class WeldTracker:
         if angle > 1.0:  # at most a radian ahead of the goal
             offset *= 1.0 / angle
         return quat_mul(rotvec_to_quat(offset), goal_quat)
+
+
+def _one_step_model(k: float, c: float, h: float, n: int) -> tuple[FloatArray, FloatArray]:
+    """``Phi``, ``Gamma`` of ``a = k (u - x) - c v`` over ``n`` MuJoCo steps of ``h`` with the
+    damping implicit (``implicitfast``): ``v' = (v + h k (u - x)) / (1 + h c)``,
+    ``x' = x + h v'``."""
+    implicit = 1.0 / (1.0 + h * c)
+    A = np.array([[1.0 - h * h * k * implicit, h * implicit], [-h * k * implicit, implicit]])
+    b = np.array([h * h * k * implicit, h * k * implicit])
+    Phi = np.eye(2)
+    Gamma = np.zeros(2)
+    for _ in range(n):
+        Phi = A @ Phi
+        Gamma = A @ Gamma + b
+    return Phi, Gamma
 
 
 def quat_to_rotvec(quat: FloatArray) -> FloatArray:
@@ -1048,6 +1060,9 @@ class HumanDriver:
         self._seg_vel_index = (
             np.array([handles.segment_dof[seg] for seg in SEGMENTS])[:, None] + np.arange(3)
         ).ravel()
+        # Joint coordinates to world (SpringFrame, vectorised): x = c + s A, v = s_dot A.
+        self._seg_ref_pos = np.array([handles.segment_frame[seg].ref_pos_m for seg in SEGMENTS])
+        self._seg_axes = np.array([handles.segment_frame[seg].axes for seg in SEGMENTS])
         self._seg_row = {seg: i for i, seg in enumerate(SEGMENTS)}
         self._segment_list = list(SEGMENTS)
         # Per segment: the side whose hand command may force-control it (None: not a hand).
@@ -1180,8 +1195,7 @@ class HumanDriver:
         out: dict[str, FloatArray] = {}
         dt = self.control_dt_s
         segments = list(goals)
-        x_all = data.qpos[self._seg_pos_index].reshape(-1, 3)
-        v_all = data.qvel[self._seg_vel_index].reshape(-1, 3)
+        x_all, v_all = self._segment_states(data)
         if segments != self._segment_list:
             rows = [self._seg_row[seg] for seg in segments]
             x_all = x_all[rows]
@@ -1289,7 +1303,7 @@ class HumanDriver:
         if self._steady is None or key != self._steady_key:
             return None
         targets, mocap_pos, mocap_quat, base_pos, base_quat = self._steady
-        offset = mocap_pos - data.qpos[self._seg_pos_index].reshape(-1, 3)
+        offset = mocap_pos - self._segment_states(data)[0]
         if (np.einsum("ij,ij->i", offset, offset) >= self._cap_sq_m2).any():
             return None
         h = self.handles
@@ -1300,8 +1314,15 @@ class HumanDriver:
         data.mocap_quat[self._seg_mocap] = mocap_quat
         return dict(zip(targets, np.array(list(targets.values())), strict=True))
 
+    def _segment_states(self, data: mujoco.MjData) -> tuple[FloatArray, FloatArray]:
+        """Every segment's COM position and velocity (world), rows of :data:`SEGMENTS`."""
+        s = data.qpos[self._seg_pos_index].reshape(-1, 3)
+        s_dot = data.qvel[self._seg_vel_index].reshape(-1, 3)
+        return (self._seg_ref_pos + np.einsum("ni,nij->nj", s, self._seg_axes),
+                np.einsum("ni,nij->nj", s_dot, self._seg_axes))
+
     def _angular_velocity(self, data: mujoco.MjData, segment: str) -> FloatArray:
-        """A segment's angular velocity in world axes (free joints store it in body axes)."""
+        """A segment's angular velocity in world axes (the ball joint's is in body axes)."""
         dof = self.handles.segment_dof[segment]
         R = mat_from_quat(self.handles.segment_quat(data, segment))
         return R @ data.qvel[dof + 3 : dof + 6]

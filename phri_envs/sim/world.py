@@ -27,6 +27,7 @@ import numpy as np
 from phri_envs.metrics import iso_ts15066
 from phri_envs.robots.model import asset_path
 from phri_envs.sim.contact_model import contact_solref
+from phri_envs.sim.limb_springs import LimbSprings
 
 #: Scene files by robot name.
 SCENE_FILES: dict[str, str] = {
@@ -66,21 +67,19 @@ settled (an estimate; ``assets/human/README.md`` gives the measured effect)."""
 class World:
     """One MuJoCo model and its data, built from a robot scene.
 
+    Human segments hang on joint springs toward their mocap targets
+    (``phri_envs.sim.limb_springs``): :meth:`step` (and :meth:`prepare_physics`) sets the
+    springs' rest pose on the targets once, before the physics substeps, which then run in
+    one MuJoCo call.
+
     Sleeping humans (``sleep=True``, what the envs use). A person at rest out of reach
-    costs as much physics as one at work: 9 free segments, each held by a 6-row weld to its
-    mocap target, about 60 % of a KR5 physics step. With MuJoCo's body sleeping enabled, a
-    human segment whose velocity has stayed below :data:`SLEEP_TOLERANCE` for
-    ``mujoco.mjMINAWAKE`` steps is put to sleep by MuJoCo (its velocity zeroed, its dynamics
-    skipped). A weld to a mocap body would wake it at the next step, so ``World.step``
-    deactivates the weld of a sleeping segment (it carries no force at rest: gravity is
-    compensated and the segment sits on its target) and reactivates it when the segment
-    wakes. A segment wakes (a) by MuJoCo, when an awake body (the robot) touches it, or when
-    ``qvel``/``xfrc_applied`` of it are written; (b) by ``World.step``, when its mocap
-    target or its ``qpos`` changed since it fell asleep (its ``qvel`` is then nudged by
-    ``mujoco.mjMINVAL``, MuJoCo's own wake-on-perturbation). With sleep, advance the
-    physics through :meth:`step` (a bare ``mj_step`` would not wake a segment whose target
-    moved); :meth:`wake_all` restores every weld. The robot never sleeps (actuated trees
-    are excluded by MuJoCo).
+    costs physics too (9 segments, 54 dofs). With MuJoCo's body sleeping enabled, a segment
+    whose velocity has stayed below :data:`SLEEP_TOLERANCE` for ``mujoco.mjMINAWAKE`` steps
+    is put to sleep by MuJoCo (its velocity zeroed, its dynamics skipped) and woken by
+    MuJoCo when an awake body (the robot) touches it or when its ``qpos``, ``qvel`` or
+    ``xfrc_applied`` are written, and by the spring sync when its target moved (its
+    ``qvel`` nudged by ``mujoco.mjMINVAL``, MuJoCo's own wake-on-perturbation). Nothing of
+    this runs per substep. The robot never sleeps (actuated trees are excluded by MuJoCo).
 
     Args:
         robot: ``"kr5"`` or ``"lwr4"`` (the scene under ``phri_envs/assets``).
@@ -93,6 +92,7 @@ class World:
         joint_names: robot joints ``joint1`` ... ``jointN``.
         n_humans: humans attached to the scene (bodies with prefix ``human<k>/``).
         masses: the robot's moving mass and payload.
+        springs: the human segments' limb springs.
     """
 
     def __init__(self, robot: str, scene_path: str | Path | None = None,
@@ -129,8 +129,12 @@ class World:
                 if collides[i] and self.model.geom_bodyid[i] in robot_bodies
             ]
         )
+        self.springs = LimbSprings(self.model)
         self.sleep = sleep
-        self._init_sleep()
+        if sleep:
+            self.model.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_SLEEP
+            self.model.opt.sleep_tolerance = SLEEP_TOLERANCE
+
         self._torque_index: np.ndarray | None = None
 
     # -- lifecycle ----------------------------------------------------------------------
@@ -138,8 +142,8 @@ class World:
     def reset(self) -> None:
         """Reset to the ``home`` keyframe (robot) and the humans' rest poses."""
         mujoco.mj_resetDataKeyframe(self.model, self.data, self.home_key)
-        self._asleep[:] = False  # the reset wakes every tree and restores every weld
-        self._n_awake = -1
+        self.springs.forget()
+        self.springs.sync(self.model, self.data, wake=False)
         mujoco.mj_forward(self.model, self.data)
 
     def step(
@@ -149,108 +153,42 @@ class World:
     ) -> None:
         """Advance the physics by ``n_substeps`` steps of ``model.opt.timestep``.
 
+        The springs' rest pose is set on the targets first (:meth:`prepare_physics`); the
+        substeps then run in one MuJoCo call.
+
         Args:
             n_substeps: physics steps to take.
-            after_substep: called with (model, data) after every physics step, for observers
-                that need the 1 kHz signal (contact ground truth); they must not write to
-                ``data``. Without one the steps run in a single MuJoCo call.
+            after_substep: for tests and diagnostics: called with (model, data) after every
+                physics step (then the steps run one MuJoCo call each); it must not write to
+                ``data``.
         """
         model, data = self.model, self.data
-        if not self.sleep:
-            if after_substep is None:
-                mujoco.mj_step(model, data, nstep=n_substeps)
-                return
-            for _ in range(n_substeps):
-                mujoco.mj_step(model, data)
-                after_substep(model, data)
-            return
         self.prepare_physics()
+        if after_substep is None:
+            mujoco.mj_step(model, data, nstep=n_substeps)
+            return
         for _ in range(n_substeps):
             mujoco.mj_step(model, data)
-            if data.ncon or data.ntree_awake != self._n_awake:
-                self._sync_sleep()
-            if after_substep is not None:
-                after_substep(model, data)
+            after_substep(model, data)
 
     def __setstate__(self, state: dict) -> None:
         """Unpickle, then restore the sleep counters ``MjData``'s pickle drops."""
         self.__dict__.update(state)
         restore_sleep_counters(self.model, self.data)
 
-    # -- sleeping humans (class docstring) -------------------------------------------------
-
-    def _init_sleep(self) -> None:
-        m = self.model
-        welds = [
-            i for i in range(m.neq)
-            if m.eq_type[i] == mujoco.mjtEq.mjEQ_WELD
-            and m.eq_objtype[i] == mujoco.mjtObj.mjOBJ_BODY
-            and m.body_mocapid[m.eq_obj2id[i]] >= 0
-            and m.body_treeid[m.eq_obj1id[i]] >= 0
-            and m.body_dofnum[m.eq_obj1id[i]] == 6
-        ]
-        segments = m.eq_obj1id[welds]
-        self._weld_eq = np.array(welds, dtype=np.int64)
-        self._weld_tree = m.body_treeid[segments].astype(np.int64)
-        self._weld_mocap = m.body_mocapid[m.eq_obj2id[welds]].astype(np.int64)
-        self._weld_dof = m.body_dofadr[segments].astype(np.int64)
-        qpos_adr = m.jnt_qposadr[m.body_jntadr[segments]]
-        self._weld_qpos = (qpos_adr[:, None] + np.arange(7)).astype(np.int64)
-        self._asleep = np.zeros(len(welds), dtype=bool)
-        self._anchor = np.zeros((len(welds), 14))
-        self._n_awake = -1
-        if self.sleep:
-            m.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_SLEEP
-            m.opt.sleep_tolerance = SLEEP_TOLERANCE
-
-    def _weld_state(self, rows: np.ndarray) -> np.ndarray:
-        """Mocap target pose and segment qpos of the given welds, one row of 14 each."""
-        d = self.data
-        mocap = self._weld_mocap[rows]
-        return np.hstack([d.mocap_pos[mocap], d.mocap_quat[mocap],
-                          d.qpos[self._weld_qpos[rows]]])
-
-    def _sync_sleep(self) -> None:
-        """Welds off for the segments MuJoCo put to sleep, on for those it woke."""
-        d = self.data
-        self._n_awake = d.ntree_awake
-        asleep = d.tree_asleep[self._weld_tree] >= 0
-        changed = asleep != self._asleep
-        if not changed.any():
-            return
-        fell = np.flatnonzero(changed & asleep)
-        if fell.size:
-            self._anchor[fell] = self._weld_state(fell)
-        d.eq_active[self._weld_eq[changed]] = ~asleep[changed]
-        self._asleep = asleep
+    # -- limb springs and sleeping humans (class docstring) -----------------------------
 
     def prepare_physics(self) -> None:
-        """Wake the sleeping segments whose target or pose changed (``step`` calls it)."""
-        if not self.sleep:
-            return
-        self._sync_sleep()
-        rows = np.flatnonzero(self._asleep)
-        if not rows.size:
-            return
-        moved = np.any(self._weld_state(rows) != self._anchor[rows], axis=1)
-        if not moved.any():
-            return
-        wake = rows[moved]
-        d = self.data
-        d.eq_active[self._weld_eq[wake]] = 1
-        # MuJoCo wakes a sleeping tree whose velocity is not exactly zero.
-        d.qvel[self._weld_dof[wake]] = mujoco.mjMINVAL
-        self._asleep[wake] = False
-        self._n_awake = -1
+        """Set the limb springs on their targets and wake the sleeping segments whose target
+        moved (``step`` calls it; call it before a bare ``mj_step``)."""
+        self.springs.sync(self.model, self.data, wake=self.sleep)
 
     def wake_all(self) -> None:
-        """Every weld on, every sleeping segment nudged awake (before a bare ``mj_step``)."""
-        rows = np.flatnonzero(self._asleep)
-        if rows.size:
-            self.data.eq_active[self._weld_eq[rows]] = 1
-            self.data.qvel[self._weld_dof[rows]] = mujoco.mjMINVAL
-            self._asleep[rows] = False
-            self._n_awake = -1
+        """Nudge every sleeping human segment awake."""
+        data = self.data
+        for frame in self.springs.frames:
+            if data.tree_asleep[self.model.body_treeid[frame.body]] >= 0:
+                data.qvel[frame.dof_adr] = mujoco.mjMINVAL
 
     @property
     def timestep_s(self) -> float:

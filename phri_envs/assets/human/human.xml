@@ -17,9 +17,12 @@
   - nine free segments, gravcomp="1", mass = ISO/TS 15066 Table A.3 effective mass of their
     region: hand_left/right 0.6 kg, forearm_left/right 2 kg, upper_arm_left/right 3 kg,
     torso 40 kg, neck 1.2 kg, head 4.4 kg. Body frames sit at the segment COM, world-aligned.
-  - each segment <seg> has a mocap target <seg>_target at its rest pose and a weld
-    <seg>_weld (the person's own limb impedance: solref (-K_limb/m, -0.05 s * K_limb/m),
-    solimp d = 0.01 so the weld is a true spring).
+  - each segment <seg> has a mocap target <seg>_target at its rest pose and hangs on three
+    slide joints <seg>_x, <seg>_y, <seg>_z and a ball joint <seg>_rot, all of them springs
+    toward the target (the person's own limb impedance: K_limb and B = 0.05 s * K_limb;
+    the ball's spring (K_limb/m, B/m) times I_w, a quarter of the harmonic mean of the
+    principal inertias). MuJoCo's joint springs pull toward qpos_spring, which
+    phri_envs.sim.limb_springs sets on the target before each control step's physics.
   - one smooth convex collision geom (ellipsoid or sphere) per region and segment, so a
     robot-human geom pair touches at one point: each contact point is its own spring.
   - contact solref = (-K/m_H, -2 * 0.02 * sqrt(K/m_H)) with K, m_H of the region (Table A.3),
@@ -87,12 +90,18 @@
       <default class="target">
         <site group="5" size="0.012" rgba="0 1 0 0.5"/>
       </default>
-      <default class="limb_weld">
-        <!-- Person's own impedance: solref (-K_limb/m, -0.05 s * K_limb/m), set per weld
-             below. Constant impedance d = 0.01 makes the weld a true spring: its force is
-             K_limb * offset whether the segment is free or blocked by the robot. With
-             d near 1 a blocked segment would be pushed with 1/(1-d) times that force. -->
-        <equality solimp="0.01 0.01 0.001 0.5 2"/>
+      <!-- The person's own impedance at each free segment (README.md): three slide
+           joints and a ball joint, each a spring-damper toward the segment's target
+           (qpos_spring, which phri_envs.sim.limb_springs keeps on the mocap target),
+           K_limb and B = 0.05 s * K_limb. -->
+      <default class="arm_spring">
+        <!-- K_limb 300 N/m: postural hand stiffness of a relaxed arm (Mussa-Ivaldi, Hogan and
+             Bizzi 1985); B = 0.05 s * K (Selen, Franklin and Wolpert 2009). -->
+        <joint type="slide" stiffness="300" damping="15"/>
+      </default>
+      <default class="trunk_spring">
+        <!-- K_limb 15 N/mm: braced trunk (Gardner-Morse and Stokes 2001). -->
+        <joint type="slide" stiffness="15000" damping="750"/>
       </default>
     </default>
   </default>
@@ -134,7 +143,12 @@
 
     <!-- Torso: chest, back and shoulders, abdomen. Table A.3 effective mass 40 kg. -->
     <body name="torso" pos="0 0 1.24" gravcomp="1" childclass="human">
-      <freejoint name="torso_free"/>
+      <joint name="torso_x" class="trunk_spring" axis="1 0 0"/>
+      <joint name="torso_y" class="trunk_spring" axis="0 1 0"/>
+      <joint name="torso_z" class="trunk_spring" axis="0 0 1"/>
+      <!-- rotation: stiffness (K_limb / m) I_w, I_w = 0.164016 kg m^2; damping ratio 0.484
+           (the translation's) about the axis of largest inertia (README.md) -->
+      <joint name="torso_rot" type="ball" stiffness="61.5059" damping="7.49801"/>
       <inertial pos="0 0 0" mass="40" diaginertia="0.975 0.808 0.433"/>
       <site name="torso_com" class="segment"/>
       <site name="shoulder_left" class="segment" pos="0 0.195 0.18"/>
@@ -163,7 +177,12 @@
 
     <!-- Neck: its own segment so its mass is Table A.3's 1.2 kg. -->
     <body name="neck" pos="0 0 1.49" gravcomp="1" childclass="human">
-      <freejoint name="neck_free"/>
+      <joint name="neck_x" class="trunk_spring" axis="1 0 0"/>
+      <joint name="neck_y" class="trunk_spring" axis="0 1 0"/>
+      <joint name="neck_z" class="trunk_spring" axis="0 0 1"/>
+      <!-- rotation: stiffness (K_limb / m) I_w, I_w = 0.000375 kg m^2; damping ratio 2.8
+           (the translation's) about the axis of largest inertia (README.md) -->
+      <joint name="neck_rot" type="ball" stiffness="4.6875" damping="0.46875"/>
       <inertial pos="0 0 0" mass="1.2" diaginertia="0.0015 0.0015 0.0015"/>
       <site name="neck_com" class="segment"/>
       <geom name="neck__neck" class="neck" type="ellipsoid" size="0.05 0.05 0.07"/>
@@ -173,7 +192,12 @@
 
     <!-- Head: skull/forehead and face (Table A.3: 4.4 kg). -->
     <body name="head" pos="0.01 0 1.64" gravcomp="1" childclass="human">
-      <freejoint name="head_free"/>
+      <joint name="head_x" class="trunk_spring" axis="1 0 0"/>
+      <joint name="head_y" class="trunk_spring" axis="0 1 0"/>
+      <joint name="head_z" class="trunk_spring" axis="0 0 1"/>
+      <!-- rotation: stiffness (K_limb / m) I_w, I_w = 0.0044 kg m^2; damping ratio 1.46
+           (the translation's) about the axis of largest inertia (README.md) -->
+      <joint name="head_rot" type="ball" stiffness="15" damping="1.5"/>
       <inertial pos="0 0 0" mass="4.4" diaginertia="0.0176 0.0176 0.0176"/>
       <site name="head_com" class="segment"/>
       <geom name="skull_forehead__skull" class="skull_forehead" type="sphere"
@@ -191,7 +215,12 @@
     <!-- Left arm (+y). Rest pose: upper arm hanging, elbow at 90 deg, forearm and hand
          forward, hand neutral (thumb up, palm facing the body's midline, -y). -->
     <body name="upper_arm_left" pos="0 0.195 1.28" gravcomp="1" childclass="human">
-      <freejoint name="upper_arm_left_free"/>
+      <joint name="upper_arm_left_x" class="arm_spring" axis="1 0 0"/>
+      <joint name="upper_arm_left_y" class="arm_spring" axis="0 1 0"/>
+      <joint name="upper_arm_left_z" class="arm_spring" axis="0 0 1"/>
+      <!-- rotation: stiffness (K_limb / m) I_w, I_w = 0.00184215 kg m^2; damping ratio 0.25
+           (the translation's) about the axis of largest inertia (README.md) -->
+      <joint name="upper_arm_left_rot" type="ball" stiffness="0.184215" damping="0.0353278"/>
       <inertial pos="0 0 0" mass="3" diaginertia="0.0271 0.0271 0.0030"/>
       <site name="upper_arm_left_com" class="segment"/>
       <site name="elbow_left" class="segment" pos="0 0 -0.18"/>
@@ -200,7 +229,12 @@
             fromto="0 0 0.14 0 0 -0.18" size="0.045" material="shirt"/>
     </body>
     <body name="forearm_left" pos="0.125 0.195 1.10" gravcomp="1" childclass="human">
-      <freejoint name="forearm_left_free"/>
+      <joint name="forearm_left_x" class="arm_spring" axis="1 0 0"/>
+      <joint name="forearm_left_y" class="arm_spring" axis="0 1 0"/>
+      <joint name="forearm_left_z" class="arm_spring" axis="0 0 1"/>
+      <!-- rotation: stiffness (K_limb / m) I_w, I_w = 0.000940541 kg m^2; damping ratio 0.306
+           (the translation's) about the axis of largest inertia (README.md) -->
+      <joint name="forearm_left_rot" type="ball" stiffness="0.141081" damping="0.024773"/>
       <inertial pos="0 0 0" mass="2" diaginertia="0.0016 0.0116 0.0116"/>
       <site name="forearm_left_com" class="segment"/>
       <site name="wrist_left" class="segment" pos="0.13 0 0"/>
@@ -211,7 +245,12 @@
             fromto="-0.085 0 0 0.105 0 0" size="0.035"/>
     </body>
     <body name="hand_left" pos="0.35 0.195 1.10" gravcomp="1" childclass="human">
-      <freejoint name="hand_left_free"/>
+      <joint name="hand_left_x" class="arm_spring" axis="1 0 0"/>
+      <joint name="hand_left_y" class="arm_spring" axis="0 1 0"/>
+      <joint name="hand_left_z" class="arm_spring" axis="0 0 1"/>
+      <!-- rotation: stiffness (K_limb / m) I_w, I_w = 0.000219306 kg m^2; damping ratio 0.559
+           (the translation's) about the axis of largest inertia (README.md) -->
+      <joint name="hand_left_rot" type="ball" stiffness="0.109653" damping="0.0173651"/>
       <!-- COM at the centre of the hand (palm and fingers), where its collision geom is
            centred: a strike on the hand's face then pushes through the COM. -->
       <inertial pos="0 0 0" mass="0.6" diaginertia="0.00041 0.0022 0.0019"/>
@@ -228,7 +267,12 @@
 
     <!-- Right arm (-y), mirror image of the left one. -->
     <body name="upper_arm_right" pos="0 -0.195 1.28" gravcomp="1" childclass="human">
-      <freejoint name="upper_arm_right_free"/>
+      <joint name="upper_arm_right_x" class="arm_spring" axis="1 0 0"/>
+      <joint name="upper_arm_right_y" class="arm_spring" axis="0 1 0"/>
+      <joint name="upper_arm_right_z" class="arm_spring" axis="0 0 1"/>
+      <!-- rotation: stiffness (K_limb / m) I_w, I_w = 0.00184215 kg m^2; damping ratio 0.25
+           (the translation's) about the axis of largest inertia (README.md) -->
+      <joint name="upper_arm_right_rot" type="ball" stiffness="0.184215" damping="0.0353278"/>
       <inertial pos="0 0 0" mass="3" diaginertia="0.0271 0.0271 0.0030"/>
       <site name="upper_arm_right_com" class="segment"/>
       <site name="elbow_right" class="segment" pos="0 0 -0.18"/>
@@ -237,7 +281,12 @@
             fromto="0 0 0.14 0 0 -0.18" size="0.045" material="shirt"/>
     </body>
     <body name="forearm_right" pos="0.125 -0.195 1.10" gravcomp="1" childclass="human">
-      <freejoint name="forearm_right_free"/>
+      <joint name="forearm_right_x" class="arm_spring" axis="1 0 0"/>
+      <joint name="forearm_right_y" class="arm_spring" axis="0 1 0"/>
+      <joint name="forearm_right_z" class="arm_spring" axis="0 0 1"/>
+      <!-- rotation: stiffness (K_limb / m) I_w, I_w = 0.000940541 kg m^2; damping ratio 0.306
+           (the translation's) about the axis of largest inertia (README.md) -->
+      <joint name="forearm_right_rot" type="ball" stiffness="0.141081" damping="0.024773"/>
       <inertial pos="0 0 0" mass="2" diaginertia="0.0016 0.0116 0.0116"/>
       <site name="forearm_right_com" class="segment"/>
       <site name="wrist_right" class="segment" pos="0.13 0 0"/>
@@ -248,7 +297,12 @@
             fromto="-0.085 0 0 0.105 0 0" size="0.035"/>
     </body>
     <body name="hand_right" pos="0.35 -0.195 1.10" gravcomp="1" childclass="human">
-      <freejoint name="hand_right_free"/>
+      <joint name="hand_right_x" class="arm_spring" axis="1 0 0"/>
+      <joint name="hand_right_y" class="arm_spring" axis="0 1 0"/>
+      <joint name="hand_right_z" class="arm_spring" axis="0 0 1"/>
+      <!-- rotation: stiffness (K_limb / m) I_w, I_w = 0.000219306 kg m^2; damping ratio 0.559
+           (the translation's) about the axis of largest inertia (README.md) -->
+      <joint name="hand_right_rot" type="ball" stiffness="0.109653" damping="0.0173651"/>
       <!-- COM at the centre of the hand (palm and fingers), where its collision geom is
            centred: a strike on the hand's face then pushes through the COM. -->
       <inertial pos="0 0 0" mass="0.6" diaginertia="0.00041 0.0022 0.0019"/>
@@ -293,28 +347,4 @@
     </body>
   </worldbody>
 
-  <equality>
-    <!-- The person's own impedance (estimates, README.md): arm segments K_limb = 300 N/m
-         (postural hand stiffness, Mussa-Ivaldi et al. 1985), torso, neck and head
-         K_limb = 15 N/mm (braced trunk, Gardner-Morse & Stokes 2001); solref
-         (-K_limb/m, -0.05 s * K_limb/m), damping B = 0.05 s * K (Selen et al. 2009). -->
-    <weld name="torso_weld" class="limb_weld" body1="torso" body2="torso_target"
-          relpose="0 0 0 1 0 0 0" solref="-375 -18.75"/>
-    <weld name="neck_weld" class="limb_weld" body1="neck" body2="neck_target"
-          relpose="0 0 0 1 0 0 0" solref="-12500 -625"/>
-    <weld name="head_weld" class="limb_weld" body1="head" body2="head_target"
-          relpose="0 0 0 1 0 0 0" solref="-3409.0909090909 -170.45454545455"/>
-    <weld name="upper_arm_left_weld" class="limb_weld" body1="upper_arm_left"
-          body2="upper_arm_left_target" relpose="0 0 0 1 0 0 0" solref="-100 -5"/>
-    <weld name="forearm_left_weld" class="limb_weld" body1="forearm_left"
-          body2="forearm_left_target" relpose="0 0 0 1 0 0 0" solref="-150 -7.5"/>
-    <weld name="hand_left_weld" class="limb_weld" body1="hand_left" body2="hand_left_target"
-          relpose="0 0 0 1 0 0 0" solref="-500 -25"/>
-    <weld name="upper_arm_right_weld" class="limb_weld" body1="upper_arm_right"
-          body2="upper_arm_right_target" relpose="0 0 0 1 0 0 0" solref="-100 -5"/>
-    <weld name="forearm_right_weld" class="limb_weld" body1="forearm_right"
-          body2="forearm_right_target" relpose="0 0 0 1 0 0 0" solref="-150 -7.5"/>
-    <weld name="hand_right_weld" class="limb_weld" body1="hand_right" body2="hand_right_target"
-          relpose="0 0 0 1 0 0 0" solref="-500 -25"/>
-  </equality>
 </mujoco>
