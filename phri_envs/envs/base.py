@@ -8,8 +8,9 @@ top. The order of events in a step, in one place:
 
 1. the robot interface takes the command (``send``);
 2. the scenario moves the humans' targets for the step (``before_step``);
-3. the physics runs ``frame_skip`` steps; after each, the contact monitor and the scenario
-   observe the 1 kHz contacts;
+3. the physics runs ``frame_skip`` steps in one MuJoCo call, MuJoCo's sensors recording
+   every substep (``phri_envs.sim.substeps``); then the robot interface (the F/T samples),
+   the contact monitor and the scenario read the 1 kHz signals from that record;
 4. the interface latches its readings (``read``); the metrics close the step into ``info``;
 5. the episode is truncated when the scenario's duration is reached or the simulation
    became untrustworthy (``info["sim_unstable"]``).
@@ -70,15 +71,9 @@ class PhriEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
                 f"render_mode: unknown {render_mode!r}; valid choices: "
                 f"{[None, *self.metadata['render_modes']]}"
             )
-        self.world = World(robot, sleep=True)
-        physics_dt = self.world.timestep_s
-        frame_skip = round(control_dt_s / physics_dt)
-        if frame_skip < 1 or abs(frame_skip * physics_dt - control_dt_s) > 1e-9:
-            raise ValueError(
-                f"control_dt_s: must be a positive multiple of the physics step "
-                f"{physics_dt} s, got {control_dt_s}"
-            )
-        self.frame_skip = frame_skip
+        self.world = World(robot, sleep=True, control_dt_s=control_dt_s)
+        self.frame_skip = self.world.frame_skip
+        self._dt = self.frame_skip * self.world.timestep_s
         if scenario is not None:
             # Validate the name and the events against this model now (fail at make: an
             # unknown target or person); random scenarios are drawn per reset.
@@ -144,19 +139,24 @@ class PhriEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         mujoco.mj_forward(self.model, self.data)
 
     def _simulate(self) -> None:
-        """Steps 2-3 of the module docstring: humans, then the physics with its observers."""
+        """Steps 2-3 of the module docstring: humans, then the physics (one MuJoCo call),
+        then what MuJoCo recorded of its substeps."""
         t_s = float(self.data.time)
         if self.runner is not None:
             self.runner.before_step(self.model, self.data, t_s, self.dt)
         self.metrics.begin_step()
-        self.world.step(self.frame_skip, after_substep=self._observe_substep)
+        self.world.step(self.frame_skip)
+        self._observe_step()
 
-    def _observe_substep(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
-        if self.robot is not None:
-            self.robot.after_substep(model, data)
-        self.metrics.after_substep(model, data)
+    def _observe_step(self) -> None:
+        """The control step's 1 kHz signals, from the substeps MuJoCo recorded."""
+        substeps = self.world.substeps()
+        observe = getattr(self.robot, "observe_substeps", None)
+        if observe is not None:
+            observe(substeps)
+        self.metrics.observe_substeps(self.model, self.data, substeps)
         if self.runner is not None:
-            self.runner.after_substep(model, data)
+            self.runner.observe_substeps(self.model, self.data, substeps)
 
     def _close_step(self, info: dict[str, Any], desired_flange_pos_m: np.ndarray | None
                     ) -> bool:
@@ -221,7 +221,7 @@ class PhriEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     @property
     def dt(self) -> float:
         """Control period (s): ``frame_skip`` physics steps."""
-        return self.frame_skip * self.world.timestep_s
+        return self._dt
 
     def render(self) -> np.ndarray | None:  # type: ignore[override]
         """``rgb_array``: an RGB image (height, width, 3) of the scene. ``human``: sync the

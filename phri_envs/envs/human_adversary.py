@@ -145,6 +145,12 @@ untrustworthy (``info["sim_unstable"]``).
   shaping term and its discount (off by default, so the default reward is unchanged);
   ``w = 0`` for a contact that begins while a collision stop holds the robot; the robot
   side's first observation is sensed with the person already at ``start_distance_m``.
+- v1 (unreleased): the physics substeps of a step run in one MuJoCo call; the 1 kHz
+  ground truth (contacts, impacts, the F/T mean of the KR5) is recorded by MuJoCo's sensors
+  during it (``phri_envs.sim.substeps``), with the same definitions and the same values
+  (``tests/test_substeps.py``). The human model's welds became joint springs toward the
+  same targets, of the same impedance, its rotation damped as its translation: people move
+  as before within a few percent, so scenario outcomes near a threshold may move.
 """
 
 from __future__ import annotations

@@ -80,6 +80,12 @@ it never ends by itself: wrap it in ``gymnasium.wrappers.TimeLimit``.
   push's hand on the end effector (an elbow meeting the wrist during the reach is an
   accidental contact), hits are classed by where they landed; idle human segments sleep
   (same motion, faster); ``reset`` takes the option ``human_base_xy_m``.
+- v1 (unreleased): the physics substeps of a step run in one MuJoCo call; the 1 kHz
+  ground truth (contacts, impacts, the F/T mean of the KR5) is recorded by MuJoCo's sensors
+  during it (``phri_envs.sim.substeps``), with the same definitions and the same values
+  (``tests/test_substeps.py``). The human model's welds became joint springs toward the
+  same targets, of the same impedance, its rotation damped as its translation: people move
+  as before within a few percent, so scenario outcomes near a threshold may move.
 """
 
 from __future__ import annotations

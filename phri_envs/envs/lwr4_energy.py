@@ -79,6 +79,12 @@ With ``scenario=None`` wrap it in ``gymnasium.wrappers.TimeLimit``.
   the info key ``sensed_human_point_m`` was added; ``reset`` takes the option
   ``human_base_xy_m``; the EnergyShield's default prediction of (15) became the held-step
   one (``EnergyQPParams.predict_hold``).
+- v1 (unreleased): the physics substeps of a step run in one MuJoCo call; the 1 kHz
+  ground truth (contacts, impacts, the F/T mean of the KR5) is recorded by MuJoCo's sensors
+  during it (``phri_envs.sim.substeps``), with the same definitions and the same values
+  (``tests/test_substeps.py``). The human model's welds became joint springs toward the
+  same targets, of the same impedance, its rotation damped as its translation: people move
+  as before within a few percent, so scenario outcomes near a threshold may move.
 """
 
 from __future__ import annotations

@@ -1060,9 +1060,12 @@ class HumanDriver:
         self._seg_vel_index = (
             np.array([handles.segment_dof[seg] for seg in SEGMENTS])[:, None] + np.arange(3)
         ).ravel()
-        # Joint coordinates to world (SpringFrame, vectorised): x = c + s A, v = s_dot A.
+        # Joint coordinates to world (SpringFrame, vectorised): x = c + s A, v = s_dot A;
+        # one A for the whole person when every segment's slides share their axes.
         self._seg_ref_pos = np.array([handles.segment_frame[seg].ref_pos_m for seg in SEGMENTS])
         self._seg_axes = np.array([handles.segment_frame[seg].axes for seg in SEGMENTS])
+        shared = self._seg_axes[0]
+        self._shared_axes = shared if np.all(self._seg_axes == shared) else None
         self._seg_row = {seg: i for i, seg in enumerate(SEGMENTS)}
         self._segment_list = list(SEGMENTS)
         # Per segment: the side whose hand command may force-control it (None: not a hand).
@@ -1318,6 +1321,8 @@ class HumanDriver:
         """Every segment's COM position and velocity (world), rows of :data:`SEGMENTS`."""
         s = data.qpos[self._seg_pos_index].reshape(-1, 3)
         s_dot = data.qvel[self._seg_vel_index].reshape(-1, 3)
+        if self._shared_axes is not None:
+            return self._seg_ref_pos + s @ self._shared_axes, s_dot @ self._shared_axes
         return (self._seg_ref_pos + np.einsum("ni,nij->nj", s, self._seg_axes),
                 np.einsum("ni,nij->nj", s_dot, self._seg_axes))
 

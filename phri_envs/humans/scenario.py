@@ -5,8 +5,12 @@ per episode, and its hooks are called by the environment in this order every con
 
     runner.reset(model, data, np_random)           # once, after the world's reset
     runner.before_step(model, data, t_s, dt_s)     # every control step, before the physics
-    world.step(n, after_substep=runner.after_substep)   # optional: contacts at 1 kHz
+    world.step(n)                                  # the substeps, one MuJoCo call
+    runner.observe_substeps(model, data, world.substeps())   # their contacts, at 1 kHz
     runner.intent_of(k, t_s), runner.labels()       # ground truth, any time
+
+(``world.step(n, after_substep=runner.after_substep)`` reads every substep's contacts from
+Python instead.)
 
 A person with no behaviour running stands where they are with arms at rest; at the start
 every person stands at the scene's rest pose, out of the robot's reach. The behaviours of one
@@ -37,6 +41,7 @@ from phri_envs.humans.behaviours import (
 from phri_envs.humans.body import HumanDriver, HumanHandles
 from phri_envs.humans.robot_view import ContactReading, RobotView
 from phri_envs.metrics.detection_scoring import END_EFFECTOR_BODIES
+from phri_envs.sim.substeps import Substeps
 
 CONTACT_CLASSES: tuple[str, ...] = (
     "none",
@@ -303,8 +308,9 @@ class ScenarioRunner:
     def after_substep(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         """Observe contacts at the physics rate (optional; pass to ``World.step``).
 
-        Without it, contacts are seen at the control rate only, and a strike's impact that
-        starts and ends within one control step could go unnoticed by the labels.
+        Without it (or :meth:`observe_substeps`), contacts are seen at the control rate
+        only, and a strike's impact that starts and ends within one control step could go
+        unnoticed by the labels.
         """
         if self._human_of_geom is None or self._is_robot is None or data.ncon == 0:
             return
@@ -314,15 +320,36 @@ class ScenarioRunner:
         for a, b in ((g1, g2), (g2, g1)):
             mask = self._is_robot[b] & (self._human_of_geom[a] >= 0)
             for i in np.flatnonzero(mask):
-                person = self._people[int(self._human_of_geom[a[i]])]
-                person.touched_any = True
-                body = model.body(int(model.geom_bodyid[b[i]])).name
-                person.bodies_since.add(body)
-                for side, g in person.handles.hand_geom.items():
-                    if int(a[i]) == g:
-                        person.touched[side] = True
-                        if body in _EE_BODIES:
-                            person.hand_ee_bodies_since[side].add(body)
+                self._note_contact(model, int(a[i]), int(model.geom_bodyid[b[i]]))
+
+    def observe_substeps(self, model: mujoco.MjModel, data: mujoco.MjData,
+                         substeps: Substeps) -> None:
+        """:meth:`after_substep` for every substep of the control step just simulated, from
+        the contacts MuJoCo recorded (``World.substeps()``; the last substep from
+        ``data``)."""
+        if self._human_of_geom is None:
+            return
+        counts = substeps.robot_contacts()[:-1]
+        if counts.any():
+            contact = np.flatnonzero(counts > 0.0)
+            points = substeps.contact_points(contact)
+            for geom, body in zip(points.human_geom.tolist(), points.robot_body.tolist(),
+                                  strict=True):
+                self._note_contact(model, geom, body)
+        self.after_substep(model, data)
+
+    def _note_contact(self, model: mujoco.MjModel, human_geom: int, robot_body: int) -> None:
+        """A contact between a person's geom and a robot body (-1: not known) in the step."""
+        person = self._people[int(self._human_of_geom[human_geom])]
+        person.touched_any = True
+        body = model.body(robot_body).name if robot_body >= 0 else ""
+        if body:
+            person.bodies_since.add(body)
+        for side, g in person.handles.hand_geom.items():
+            if human_geom == g:
+                person.touched[side] = True
+                if body in _EE_BODIES:
+                    person.hand_ee_bodies_since[side].add(body)
 
     # -- ground truth -------------------------------------------------------------------------
 

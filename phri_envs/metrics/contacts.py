@@ -7,8 +7,24 @@ and the ISO/TS 15066 region written in the geom's name (``<region>__<part>``). T
 the order of a control step::
 
     monitor.begin_step()
-    world.step(n, after_substep=monitor.after_substep)   # after every mj_step
+    world.step(n)                                         # the substeps, one MuJoCo call
+    monitor.observe_substeps(model, data, world.substeps())   # their recorded contacts
     contacts = monitor.end_step()                         # -> StepContacts
+
+(or ``world.step(n, after_substep=monitor.after_substep)``, which reads ``data.contact``
+after every ``mj_step``: the reference the recorded path is tested against.)
+
+Per physics step, recorded (``observe_substeps``)
+    MuJoCo's contact sensors (``phri_envs.sim.substeps``) record, at every substep of the
+    control step, each human collision geom's (up to) two strongest contact points with the
+    robot: normal force, position, normal and separation speed, and the robot body of each
+    point (matched by position with the robot bodies' own contact sensors). A substep
+    without contact costs nothing; one with contact is a few NumPy gathers and the event
+    bookkeeping below. The step's last substep is read from ``data.contact`` exactly as
+    ``after_substep`` does (``data`` holds it after ``mj_step``). Definitions as below, with
+    one difference: a recorded *pair* is one contact point of a human geom (the human model
+    touches a robot geom at a single point, so this is the (human geom, robot geom) pair),
+    and a pair's ``robot_geom`` is not known (-1).
 
 Per physics step (``after_substep``)
     The robot-human contacts of ``data.contact`` and their normal force. With elliptic
@@ -74,8 +90,12 @@ from typing import NamedTuple
 
 import mujoco
 import numpy as np
+from numpy.typing import NDArray
 
 from phri_envs.metrics import iso_ts15066
+from phri_envs.sim.substeps import ContactPoints, Substeps
+
+FloatArray = NDArray[np.float64]
 
 __all__ = [
     "ROBOT_BODY_PATTERN",
@@ -139,6 +159,10 @@ class PairContact(NamedTuple):
         iso_force_ratio: ``force_n`` over the ISO/TS 15066 limit of the pair's region and
             contact kind at this step.
         transient: The contact kind used for that limit.
+        pos_m: Contact position (world, m) of a recorded pair (None: read it from
+            ``data.contact[contact_index]``).
+        normal_robot_to_human: Its unit normal from the robot into the human (world).
+        separation_m_s: Its separation speed ``n . (v_human - v_robot)``, m/s.
     """
 
     event_id: int
@@ -152,6 +176,9 @@ class PairContact(NamedTuple):
     robot_is_geom1: bool
     iso_force_ratio: float
     transient: bool
+    pos_m: FloatArray | None = None
+    normal_robot_to_human: FloatArray | None = None
+    separation_m_s: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -216,6 +243,7 @@ class StepContacts:
         open: Events still open at the end of the step (snapshots).
         pairs_now: The pairs in contact at the last physics step.
         n_substeps: Physics steps observed in this control step.
+        any_contact: A robot-human pair carried force at any physics step of the control step.
     """
 
     active: bool
@@ -232,6 +260,7 @@ class StepContacts:
     open: tuple[ContactEvent, ...]
     pairs_now: tuple[PairContact, ...]
     n_substeps: int
+    any_contact: bool = False
 
     @property
     def impact(self) -> bool:
@@ -286,6 +315,9 @@ class ContactMonitor:
         history: Every event that has ended since the last ``reset``, in order of ending.
         pairs: The pairs in contact at the latest physics step.
         started_now: Event ids that began at the latest physics step.
+        substep_pairs: ``(substep, end time s, pairs, started ids)`` of every physics step
+            with contact of the last ``observe_substeps`` (for the impacts' energy balance,
+            the onset points and the scenario's contact notes), oldest first.
     """
 
     def __init__(
@@ -362,6 +394,7 @@ class ContactMonitor:
         self.history: list[ContactEvent] = []
         self.pairs: tuple[PairContact, ...] = ()
         self.started_now: tuple[int, ...] = ()
+        self.substep_pairs: list[tuple[int, float, tuple[PairContact, ...], tuple[int, ...]]] = []
         self.begin_step()
 
     def begin_step(self) -> None:
@@ -374,6 +407,7 @@ class ContactMonitor:
         self._step_ended: list[ContactEvent] = []
         self._step_started_snap: dict[int, ContactEvent] = {}
         self._n_substeps = 0
+        self._step_any = False
 
     # -- per physics step ---------------------------------------------------------------
 
@@ -384,13 +418,60 @@ class ContactMonitor:
         """
         self._n_substeps += 1
         t = float(data.time)
-        pairs = self._pairs_of(model, data, t) if data.ncon else ()
+        self._observe(t, self._pairs_of(model, data, t) if data.ncon else ())
+
+    def observe_substeps(self, model: mujoco.MjModel, data: mujoco.MjData,
+                         substeps: Substeps) -> None:
+        """Record the robot-human contacts of the substeps of the step just simulated.
+
+        ``substeps`` is what ``World.substeps()`` returns after ``World.step``: MuJoCo's
+        recorded contact sensors (module docstring); the last substep is read from
+        ``data.contact`` as :meth:`after_substep` does. Fills :attr:`substep_pairs`.
+        """
+        self.substep_pairs = []
+        n = substeps.n
+        counts = substeps.robot_contacts()[:-1]
+        if not counts.any():  # no contact before the last substep (the common case)
+            if self._open and n > 1:
+                self._close_stale(float(substeps.start_time_s[n - 1]), ())
+            self._n_substeps += n - 1
+            self.after_substep(model, data)
+            if self.pairs:
+                self.substep_pairs.append((n - 1, float(data.time), self.pairs,
+                                           self.started_now))
+            return
+        t_end = substeps.end_time_s.tolist()
+        contact = np.flatnonzero(counts > 0.0)
+        previous = -1
+        if contact.size:
+            points = substeps.contact_points(contact)
+            starts = np.searchsorted(points.substep, contact, side="left")
+            stops = np.searchsorted(points.substep, contact, side="right")
+            for k, a, b in zip(contact.tolist(), starts.tolist(), stops.tolist(), strict=True):
+                if k > previous + 1 and self._open:
+                    self._close_stale(t_end[k - 1], ())
+                self._n_substeps += 1
+                pairs = self._pairs_from_points(points, range(a, b), t_end[k])
+                self._observe(t_end[k], pairs)
+                if pairs:
+                    self.substep_pairs.append((k, t_end[k], pairs, self.started_now))
+                previous = k
+        if n - 1 > previous + 1 and self._open:
+            self._close_stale(t_end[n - 2], ())
+        self._n_substeps += n - 1 - contact.size
+        self.after_substep(model, data)
+        if self.pairs:
+            self.substep_pairs.append((n - 1, t_end[n - 1], self.pairs, self.started_now))
+
+    def _observe(self, t: float, pairs: tuple[PairContact, ...]) -> None:
+        """The events' bookkeeping of one physics step ending at ``t`` with these pairs."""
         self.pairs = pairs
         if not pairs:
             self.started_now = ()
             if self._open:
                 self._close_stale(t, ())
             return
+        self._step_any = True
         started: list[int] = []
         seen_events: set[int] = set()
         for pair in pairs:
@@ -402,13 +483,14 @@ class ContactMonitor:
             region = self._region_list[pair.human_geom]
             if region not in event.regions:
                 event.regions.append(region)
-            if pair.robot_body not in event.robot_bodies:
+            if pair.robot_body >= 0 and pair.robot_body not in event.robot_bodies:
                 event.robot_bodies.append(pair.robot_body)
             if pair.force_n > event.peak_f:
                 event.peak_f = pair.force_n
                 event.peak_t = t
                 event.peak_region = region
-                event.peak_robot_body = pair.robot_body
+                if pair.robot_body >= 0 or event.peak_robot_body < 0:
+                    event.peak_robot_body = pair.robot_body
             event.peak_ratio = max(event.peak_ratio, pair.iso_force_ratio)
             if pair.force_n > self._step_peak_f:
                 self._step_peak_f = pair.force_n
@@ -491,6 +573,45 @@ class ContactMonitor:
             )
         return tuple(out)
 
+    def _pairs_from_points(self, points: ContactPoints, rows: range, t: float
+                           ) -> tuple[PairContact, ...]:
+        """The pairs of one recorded substep: one per contact point with force."""
+        min_force = self.config.min_force_n
+        qs_after = self.config.quasi_static_after_s
+        immovable_qs = self.config.immovable_quasi_static
+        out: list[PairContact] = []
+        for i in rows:
+            force = float(points.force_n[i])
+            if force <= min_force:
+                continue
+            human_geom = int(points.human_geom[i])
+            segment = self._segment_list[human_geom]
+            human = self._human_list[human_geom]
+            event = self._event_for(segment, human, t)
+            transient = (t - event.onset_t) < qs_after and (
+                self._recoils_list[human_geom] or not immovable_qs
+            )
+            limit = self._limit_list[self._region_list[human_geom]][int(transient)]
+            out.append(
+                PairContact(
+                    event_id=event.event_id,
+                    human=human,
+                    segment_body=segment,
+                    human_geom=human_geom,
+                    robot_geom=-1,
+                    robot_body=int(points.robot_body[i]),
+                    force_n=force,
+                    contact_index=-1,
+                    robot_is_geom1=False,
+                    iso_force_ratio=force / limit,
+                    transient=transient,
+                    pos_m=points.pos_m[i],
+                    normal_robot_to_human=points.normal_robot_to_human[i],
+                    separation_m_s=float(points.separation_m_s[i]),
+                )
+            )
+        return tuple(out)
+
     def _event_for(self, segment: int, human: int, t: float) -> _Event:
         """The open event of a segment, or a new one starting at ``t``."""
         for event in self._open.values():
@@ -530,7 +651,8 @@ class ContactMonitor:
             force_n=self._step_peak_f,
             force_now_n=force_now,
             region=self.region_of_geom(pair.human_geom) if pair else _NONE,
-            robot_body=self.body_names[pair.robot_body] if pair else _NONE,
+            robot_body=(self.body_names[pair.robot_body] if pair and pair.robot_body >= 0
+                        else _NONE),
             segment=self.body_names[pair.segment_body] if pair else _NONE,
             human=pair.human if pair else -1,
             iso_force_ratio=self._step_ratio,
@@ -543,6 +665,7 @@ class ContactMonitor:
             open=tuple(self._snapshot(e, ended=False) for e in self._open.values()),
             pairs_now=self.pairs,
             n_substeps=self._n_substeps,
+            any_contact=self._step_any,
         )
         self.begin_step()
         return result

@@ -78,12 +78,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from phri_envs.metrics.contacts import ContactMonitor, PairContact
+from phri_envs.sim.substeps import Substeps
 
 __all__ = [
     "EnergyConfig",
     "ImpactDissipation",
     "ImpactEnergy",
     "KineticEnergy",
+    "LiveKinematics",
+    "PairKinematics",
+    "RecordedKinematics",
     "contact_force_on_human_n",
     "contact_normal_robot_to_human",
     "equivalent_mass_kg",
@@ -259,6 +263,89 @@ def potential_energy_j(
     return max(float(np.asarray(force_on_human_n) @ offset) / length, 0.0) * length
 
 
+class PairKinematics:
+    """Where a contact pair's position, normal and eq. (7) quantities are read at one
+    physics step: :class:`LiveKinematics` (``MjData`` after that step's ``mj_step``) or
+    :class:`RecordedKinematics` (a substep recorded by ``phri_envs.sim.substeps``)."""
+
+    def point_normal(self, pair: PairContact) -> tuple[FloatArray, FloatArray]:
+        """Contact position (world, m) and unit normal from the robot into the human."""
+        raise NotImplementedError
+
+    def state(self, pair: PairContact) -> tuple[KineticEnergy, float]:
+        """Eq. (7) at the pair's point along its normal, and the separation speed (m/s)."""
+        raise NotImplementedError
+
+    def body_pose(self, body: int) -> tuple[FloatArray, FloatArray]:
+        """A robot body's position (world, m) and 3 x 3 rotation at that step."""
+        raise NotImplementedError
+
+
+class LiveKinematics(PairKinematics):
+    """From ``data`` right after the physics step's ``mj_step``: its contacts, and the
+    velocities and positions that step started from (``cvel``, ``xpos``, ``qLD``)."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        self.model, self.data = model, data
+
+    def point_normal(self, pair: PairContact) -> tuple[FloatArray, FloatArray]:
+        if pair.pos_m is not None and pair.normal_robot_to_human is not None:
+            return pair.pos_m, pair.normal_robot_to_human
+        return (self.data.contact.pos[pair.contact_index],
+                contact_normal_robot_to_human(self.data, pair))
+
+    def state(self, pair: PairContact) -> tuple[KineticEnergy, float]:
+        """Velocities from ``cvel`` (:func:`point_velocity_m_s`): after ``mj_step`` those the
+        step started from, before any force of this step acted, consistent with the
+        positions the contact was found at."""
+        model, data = self.model, self.data
+        point, normal = self.point_normal(pair)
+        j_robot = point_velocity_jacobian(model, data, pair.robot_body, point, normal)
+        v_robot = point_velocity_m_s(model, data, pair.robot_body, point)
+        v_human = point_velocity_m_s(model, data, pair.segment_body, point)
+        speed = float(normal @ v_robot)
+        separation = float(normal @ (v_human - v_robot))
+        return _kinetic(speed, equivalent_mass_kg(model, data, j_robot)), separation
+
+    def body_pose(self, body: int) -> tuple[FloatArray, FloatArray]:
+        return self.data.xpos[body], self.data.xmat[body].reshape(3, 3)
+
+
+class RecordedKinematics(PairKinematics):
+    """At recorded substep ``k``: the pair's own recorded point, normal and separation
+    speed; the robot's kinematics and mass matrix at its recorded joint state
+    (``Substeps.robot_data``), the velocity ``J_C q_dot`` of that state."""
+
+    def __init__(self, model: mujoco.MjModel, substeps: Substeps, k: int) -> None:
+        self.model, self.substeps, self.k = model, substeps, k
+
+    def point_normal(self, pair: PairContact) -> tuple[FloatArray, FloatArray]:
+        assert pair.pos_m is not None and pair.normal_robot_to_human is not None
+        return pair.pos_m, pair.normal_robot_to_human
+
+    def state(self, pair: PairContact) -> tuple[KineticEnergy, float]:
+        point, normal = self.point_normal(pair)
+        if pair.robot_body < 0:  # not resolved (sim.substeps): no robot point to evaluate
+            return KineticEnergy(0.0, math.inf, 0.0), pair.separation_m_s
+        data = self.substeps.robot_data(self.k)
+        j_robot = point_velocity_jacobian(self.model, data, pair.robot_body, point, normal)
+        speed = float(j_robot @ data.qvel)
+        kinetic = _kinetic(speed, equivalent_mass_kg(self.model, data, j_robot))
+        return kinetic, pair.separation_m_s
+
+    def body_pose(self, body: int) -> tuple[FloatArray, FloatArray]:
+        data = self.substeps.robot_data(self.k)
+        return data.xpos[body], data.xmat[body].reshape(3, 3)
+
+
+def _kinetic(speed_m_s: float, mass_kg: float) -> KineticEnergy:
+    """Eq. (7) of a speed toward the human and an equivalent mass."""
+    if math.isinf(mass_kg):
+        return KineticEnergy(0.0, mass_kg, speed_m_s)
+    approach = max(speed_m_s, 0.0)
+    return KineticEnergy(0.5 * mass_kg * approach * approach, mass_kg, speed_m_s)
+
+
 @dataclass(frozen=True)
 class ImpactEnergy:
     """Energy balance of one impact (module docstring).
@@ -333,7 +420,8 @@ class ImpactDissipation:
 
     Args:
         monitor: The contact monitor whose events these are (call its ``after_substep``
-            first, then this one's, after every physics step). Eq. (7) is evaluated on the
+            first, then this one's, after every physics step; or its ``observe_substeps``,
+            then this one's, after a control step's substeps). Eq. (7) is evaluated on the
             body of each contact's robot geom.
         config: Parameters.
     """
@@ -352,35 +440,32 @@ class ImpactDissipation:
         """Update the impacts after the monitor's ``after_substep`` of the same step."""
         pairs = self.monitor.pairs
         if pairs or self._active:
-            self._update(model, data, pairs)
+            self._update(float(data.time), pairs, self.monitor.started_now,
+                         LiveKinematics(model, data))
 
-    def _state(
-        self, model: mujoco.MjModel, data: mujoco.MjData, pair: PairContact
-    ) -> tuple[KineticEnergy, float]:
-        """Eq. (7) at the pair's contact along its normal, and the separation speed.
-
-        Velocities from ``cvel`` (:func:`point_velocity_m_s`): after ``mj_step`` those the
-        step started from, before any force of this step acted, consistent with the
-        positions the contact was found at.
-        """
-        point = data.contact.pos[pair.contact_index]
-        normal = contact_normal_robot_to_human(data, pair)
-        j_robot = point_velocity_jacobian(model, data, pair.robot_body, point, normal)
-        v_robot = point_velocity_m_s(model, data, pair.robot_body, point)
-        v_human = point_velocity_m_s(model, data, pair.segment_body, point)
-        speed = float(normal @ v_robot)
-        separation = float(normal @ (v_human - v_robot))
-        mass = equivalent_mass_kg(model, data, j_robot)
-        if math.isinf(mass):
-            return KineticEnergy(0.0, mass, speed), separation
-        approach = max(speed, 0.0)
-        return KineticEnergy(0.5 * mass * approach * approach, mass, speed), separation
+    def observe_substeps(self, model: mujoco.MjModel, data: mujoco.MjData,
+                         substeps: Substeps) -> None:
+        """Update the impacts over a control step's substeps, after the monitor's
+        ``observe_substeps`` (its ``substep_pairs``): the same as :meth:`after_substep` at
+        every substep, computed only where there are contacts or open impacts."""
+        last = substeps.n - 1
+        previous = -1
+        for k, t, pairs, started in self.monitor.substep_pairs:
+            if k > previous + 1 and self._active:
+                self._update(t, (), (), LiveKinematics(model, data))  # contact lost between
+            kinematics = (LiveKinematics(model, data) if k == last
+                          else RecordedKinematics(model, substeps, k))
+            self._update(t, pairs, started, kinematics)
+            previous = k
+        if previous < last and self._active:
+            self._update(float(data.time), (), (), LiveKinematics(model, data))
 
     def _update(
-        self, model: mujoco.MjModel, data: mujoco.MjData, pairs: tuple[PairContact, ...]
+        self, t: float, pairs: tuple[PairContact, ...], started_now: tuple[int, ...],
+        kinematics: PairKinematics,
     ) -> None:
-        t = float(data.time)
-        started = set(self.monitor.started_now)
+        started = set(started_now)
+
         largest: dict[int, PairContact] = {}
         for pair in pairs:
             best = largest.get(pair.event_id)
@@ -388,7 +473,7 @@ class ImpactDissipation:
                 largest[pair.event_id] = pair
         for event_id, pair in largest.items():
             if event_id in started:
-                before, separation = self._state(model, data, pair)
+                before, separation = kinematics.state(pair)
                 region = self.monitor.region_of_geom(pair.human_geom)
                 impact = _Impact(event_id, t, before, separation, pair, region)
                 self._active[event_id] = impact
@@ -400,7 +485,7 @@ class ImpactDissipation:
                 continue
             impact.peak_f = max(impact.peak_f, pair.force_n)
             impact.peak_ratio = max(impact.peak_ratio, pair.iso_force_ratio)
-            now, separation = self._state(model, data, pair)
+            now, separation = kinematics.state(pair)
             t0, speed0, mass0, separation0 = impact.previous
             if separation >= 0.0:
                 # Full compression between the previous step and this one.

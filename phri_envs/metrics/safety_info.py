@@ -7,9 +7,13 @@ it as::
 
     metrics = SafetyMetrics(model, intent_of=runner.contact_intent)   # once
     metrics.reset(model, data, intent_of=...)                          # in reset()
-    world.step(frame_skip, after_substep=metrics.after_substep)        # in step()
+    world.step(frame_skip)                                             # in step()
+    metrics.observe_substeps(model, data, world.substeps())            # its 1 kHz contacts
     info.update(metrics.end_step(model, data, desired_flange_pos_m=target,
                                  last_step=terminated or truncated))
+
+(``world.step(frame_skip, after_substep=metrics.after_substep)`` instead reads every
+substep's ``data.contact`` from Python: the reference the recorded path is tested against.)
 
 Keys (:data:`INFO_KEYS`; every one at every step, Python ``bool``/``float``/``str``):
 
@@ -89,10 +93,14 @@ from phri_envs.metrics.energy import (
     EnergyConfig,
     ImpactDissipation,
     ImpactEnergy,
+    LiveKinematics,
+    PairKinematics,
+    RecordedKinematics,
     contact_force_on_human_n,
     kinetic_energy_toward,
     potential_energy_j,
 )
+from phri_envs.sim.substeps import Substeps
 
 __all__ = [
     "COST_TERMS",
@@ -280,17 +288,34 @@ class SafetyMetrics:
         """Observer for ``World.step(..., after_substep=...)``: reads, never writes."""
         self.monitor.after_substep(model, data)
         if self.monitor.started_now:
-            self._remember_onsets(data)
+            self._remember_onsets(self.monitor.pairs, self.monitor.started_now,
+                                  LiveKinematics(model, data))
         self.impacts.after_substep(model, data)
 
-    def _remember_onsets(self, data: mujoco.MjData) -> None:
+    def observe_substeps(self, model: mujoco.MjModel, data: mujoco.MjData,
+                         substeps: Substeps) -> None:
+        """The step's substeps as MuJoCo recorded them (``World.substeps()`` after
+        ``World.step``): the same ground truth as :meth:`after_substep` at every substep."""
+        self.monitor.observe_substeps(model, data, substeps)
+        last = substeps.n - 1
+        for k, _, pairs, started in self.monitor.substep_pairs:
+            if started:
+                kinematics = (LiveKinematics(model, data) if k == last
+                              else RecordedKinematics(model, substeps, k))
+                self._remember_onsets(pairs, started, kinematics)
+        self.impacts.observe_substeps(model, data, substeps)
+
+    def _remember_onsets(self, pairs: tuple, started_ids: tuple[int, ...],
+                         kinematics: PairKinematics) -> None:
         """Record each new event's contact point in its robot body's frame (eq. 8 rest)."""
-        started = set(self.monitor.started_now)
-        for pair in self.monitor.pairs:
-            if pair.event_id in started and pair.event_id not in self._onset_point_local:
+        started = set(started_ids)
+        for pair in pairs:
+            if (pair.event_id in started and pair.event_id not in self._onset_point_local
+                    and pair.robot_body >= 0):
                 body = pair.robot_body
-                rotation = data.xmat[body].reshape(3, 3)
-                local = rotation.T @ (data.contact.pos[pair.contact_index] - data.xpos[body])
+                position, rotation = kinematics.body_pose(body)
+                point, _ = kinematics.point_normal(pair)
+                local = rotation.T @ (point - position)
                 self._onset_point_local[pair.event_id] = (body, local)
 
     # -- per control step ---------------------------------------------------------------

@@ -21,9 +21,11 @@ signals, once per cycle:
   range. The DAQ samples it at 1 kHz (Mariotti et al. Sec. II); each cycle delivers the
   mean of the cycle's 1 kHz samples (``ft_sampling="mean"``, a box-car decimation: a hand's
   impact on the tool lasts about 9 ms, shorter than Tc, and a single sample per cycle
-  would miss most of it) or the latest sample (``"last"``). The mean needs
-  :meth:`KR5Interface.after_substep` called after every physics step (the envs do);
-  without it the latest sample is used.
+  would miss most of it) or the latest sample (``"last"``). The mean comes from the
+  cycle's F/T samples MuJoCo recorded (``World(control_dt_s=...)``, read by
+  :meth:`KR5Interface.observe_substeps` after the cycle's physics; the envs do), or from
+  :meth:`KR5Interface.after_substep` called after every physics step; without either the
+  latest sample is used.
 
 Readings are latched at the end of each cycle: between cycles they do not change.
 """
@@ -36,6 +38,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from phri_envs.sim.substeps import Substeps
 from phri_envs.sim.world import World
 
 #: RSI cycle Tc (s), Mariotti et al. Sec. II.
@@ -275,6 +278,12 @@ class KR5Interface:
         self._pending.append(q_r_dot)
         self._apply(self._pending.popleft())
         return KR5CommandReport(clipped=clipped)
+
+    def observe_substeps(self, substeps: Substeps) -> None:
+        """Take the cycle's 1 kHz F/T samples as MuJoCo recorded them (for the mean)."""
+        self._ft_sum[:3] = substeps.sensor("ft_force").sum(axis=0)
+        self._ft_sum[3:] = substeps.sensor("ft_torque").sum(axis=0)
+        self._ft_count = substeps.n
 
     def after_substep(self, model: object, data: object) -> None:
         """Accumulate the 1 kHz F/T sample of the physics step just taken (for the mean)."""

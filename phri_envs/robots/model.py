@@ -8,9 +8,14 @@ site into an operational frame, so ``flange``, ``ft_sensor`` and ``dh_base`` are
 
 The class holds a Pinocchio ``Model`` and its ``Data`` and answers in the robot's world frame
 (the MJCF world, which is the robot base frame: scenes put the base at the origin). Every
-method takes the joint state explicitly; nothing is cached between calls except Pinocchio's
-own ``Data`` buffers. No MuJoCo import: controllers in ``control/`` use this on a real
-robot's encoder readings.
+method takes the joint state explicitly. Kinematics are computed once per configuration,
+Pinocchio's idiom (``computeJointJacobians`` and ``updateFramePlacements``, then cheap
+getters): :meth:`RobotModel.update` computes them at ``q`` (the getters call it), and every
+frame pose and Jacobian asked for at that same ``q`` is read from that one pass, whichever
+consumer asks (a controller's task, its F/T compensation, its residual and admittance share
+one model). They live in a ``Data`` of their own (``kinematics_data``), so the dynamics
+methods, or a caller using :attr:`RobotModel.data` directly, never make them stale. No
+MuJoCo import: controllers in ``control/`` use this on a real robot's encoder readings.
 """
 
 from __future__ import annotations
@@ -60,18 +65,23 @@ class RobotModel:
         self.nq: int = int(self.model.nq)
         self.joint_names: tuple[str, ...] = tuple(self.model.names[1:])
         self.mjcf_path = path
+        self.kinematics_data: pin.Data = self.model.createData()
+        self._kinematics_q: bytes | None = None
+        self._frame_ids: dict[str, int] = {}
 
     def __getstate__(self) -> dict[str, object]:
         """Pickled without ``data`` (scratch buffers, rebuilt on load): a pickled
         ``pin.Data`` loses its Cholesky workspace and ``pin.cholesky.decompose`` on it
         crashes the process (Pinocchio 4.1)."""
         state = self.__dict__.copy()
-        del state["data"]
+        del state["data"], state["kinematics_data"]
+        state["_kinematics_q"] = None
         return state
 
     def __setstate__(self, state: dict[str, object]) -> None:
         self.__dict__.update(state)
         self.data = self.model.createData()
+        self.kinematics_data = self.model.createData()
 
     @classmethod
     def for_robot(cls, robot: str) -> RobotModel:
@@ -84,16 +94,33 @@ class RobotModel:
 
     def frame_id(self, frame: str) -> int:
         """Index of a Pinocchio frame (an MJCF body, joint or site name)."""
-        if not self.model.existFrame(frame):
-            names = sorted({f.name for f in self.model.frames})
-            raise ValueError(f"frame: unknown {frame!r}; valid choices: {names}")
-        return int(self.model.getFrameId(frame))
+        fid = self._frame_ids.get(frame)
+        if fid is None:
+            if not self.model.existFrame(frame):
+                names = sorted({f.name for f in self.model.frames})
+                raise ValueError(f"frame: unknown {frame!r}; valid choices: {names}")
+            fid = self._frame_ids[frame] = int(self.model.getFrameId(frame))
+        return fid
+
+    def update(self, q: FloatArray) -> None:
+        """Compute the kinematics at ``q`` once: joint and frame placements and the joint
+        Jacobians (``pin.computeJointJacobians``, ``pin.updateFramePlacements``); nothing
+        when they are already at this ``q``. :meth:`frame_pose` and
+        :meth:`frame_jacobian` call it."""
+        q = self._q(q)
+        key = q.tobytes()
+        if key == self._kinematics_q:
+            return
+        data = self.kinematics_data
+        pin.computeJointJacobians(self.model, data, q)
+        pin.updateFramePlacements(self.model, data)
+        self._kinematics_q = key
 
     def frame_pose(self, q: FloatArray, frame: str) -> tuple[FloatArray, FloatArray]:
         """Position (m) and rotation matrix of ``frame`` in the world frame at ``q``."""
         fid = self.frame_id(frame)
-        pin.framesForwardKinematics(self.model, self.data, self._q(q))
-        oMf = self.data.oMf[fid]
+        self.update(q)
+        oMf = self.kinematics_data.oMf[fid]
         return np.array(oMf.translation), np.array(oMf.rotation)
 
     def frame_jacobian(self, q: FloatArray, frame: str) -> FloatArray:
@@ -103,11 +130,9 @@ class RobotModel:
         world-aligned axes (Pinocchio's LOCAL_WORLD_ALIGNED), as in Mariotti et al. eq. (2).
         """
         fid = self.frame_id(frame)
-        return np.array(
-            pin.computeFrameJacobian(
-                self.model, self.data, self._q(q), fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-            )
-        )
+        self.update(q)
+        return pin.getFrameJacobian(self.model, self.kinematics_data, fid,
+                                    pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
 
     def frame_jdot_qdot(self, q: FloatArray, v: FloatArray, frame: str) -> FloatArray:
         """J_dot(q, v) v of ``frame``: its classical acceleration at zero joint acceleration.

@@ -155,9 +155,9 @@ class LimbSprings:
             return
         pos = data.mocap_pos[self.target_mocap]
         quat = data.mocap_quat[self.target_mocap]
+        if np.array_equal(pos, self._pos) and np.array_equal(quat, self._quat):
+            return  # no target moved (people at rest, steady phases)
         moved = np.any(pos != self._pos, axis=1) | np.any(quat != self._quat, axis=1)
-        if not moved.any():
-            return
         rows = np.flatnonzero(moved)
         offset = pos[rows] - self._ref_pos[rows]
         model.qpos_spring[self._slide_qpos[rows]] = np.einsum("nij,nj->ni", self._axes[rows],

@@ -28,6 +28,7 @@ from phri_envs.metrics import iso_ts15066
 from phri_envs.robots.model import asset_path
 from phri_envs.sim.contact_model import contact_solref
 from phri_envs.sim.limb_springs import LimbSprings
+from phri_envs.sim.substeps import SubstepRecord, Substeps, add_substep_sensors
 
 #: Scene files by robot name.
 SCENE_FILES: dict[str, str] = {
@@ -81,10 +82,17 @@ class World:
     ``qvel`` nudged by ``mujoco.mjMINVAL``, MuJoCo's own wake-on-perturbation). Nothing of
     this runs per substep. The robot never sleeps (actuated trees are excluded by MuJoCo).
 
+    Recorded substeps (``control_dt_s`` given, what the envs use): the scene gets the sensors
+    of ``phri_envs.sim.substeps`` with a history of ``frame_skip`` samples, so that the 1 kHz
+    ground truth of a control step (contacts, impacts, the F/T samples) is recorded by MuJoCo
+    during the step's single ``mj_step`` call; :meth:`substeps` reads it back.
+
     Args:
         robot: ``"kr5"`` or ``"lwr4"`` (the scene under ``phri_envs/assets``).
         scene_path: another scene file instead of the shipped one.
         sleep: let resting human segments sleep (above).
+        control_dt_s: the control period (s), a positive multiple of the physics step:
+            record its substeps (above). None: no recording.
 
     Attributes:
         model, data: the MuJoCo model and data.
@@ -93,15 +101,33 @@ class World:
         n_humans: humans attached to the scene (bodies with prefix ``human<k>/``).
         masses: the robot's moving mass and payload.
         springs: the human segments' limb springs.
+        frame_skip: physics steps per control period (1 without ``control_dt_s``).
+        record: the substeps' reader, or None without recording.
     """
 
     def __init__(self, robot: str, scene_path: str | Path | None = None,
-                 sleep: bool = False) -> None:
+                 sleep: bool = False, control_dt_s: float | None = None) -> None:
         if robot not in SCENE_FILES:
             raise ValueError(f"robot: unknown {robot!r}; valid choices: {sorted(SCENE_FILES)}")
         path = Path(scene_path) if scene_path is not None else asset_path(SCENE_FILES[robot])
         self.robot = robot
-        self.model = mujoco.MjModel.from_xml_path(str(path))
+        spec = mujoco.MjSpec.from_file(str(path))
+        self.model = spec.compile()
+        self.frame_skip = 1
+        if control_dt_s is not None:
+            physics_dt = float(self.model.opt.timestep)
+            frame_skip = round(control_dt_s / physics_dt)
+            if frame_skip < 1 or abs(frame_skip * physics_dt - control_dt_s) > 1e-9:
+                raise ValueError(
+                    f"control_dt_s: must be a positive multiple of the physics step "
+                    f"{physics_dt} s, got {control_dt_s}"
+                )
+            self.frame_skip = frame_skip
+            joints = [name for i in range(self.model.njnt)
+                      if (name := self.model.joint(i).name).startswith("joint")]
+            add_substep_sensors(spec, "base", self._collision_bodies(self._robot_bodies(joints)),
+                                self._human_collision_geoms(), joints, frame_skip)
+            self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         self.joint_names = tuple(
             name
@@ -134,7 +160,9 @@ class World:
         if sleep:
             self.model.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_SLEEP
             self.model.opt.sleep_tolerance = SLEEP_TOLERANCE
-
+        self.record = (SubstepRecord(self.model, self.joint_names)
+                       if control_dt_s is not None else None)
+        self._last_n_substeps = 0
         self._torque_index: np.ndarray | None = None
 
     # -- lifecycle ----------------------------------------------------------------------
@@ -164,12 +192,28 @@ class World:
         """
         model, data = self.model, self.data
         self.prepare_physics()
+        self._last_n_substeps = n_substeps
         if after_substep is None:
             mujoco.mj_step(model, data, nstep=n_substeps)
             return
         for _ in range(n_substeps):
             mujoco.mj_step(model, data)
             after_substep(model, data)
+
+    def substeps(self) -> Substeps:
+        """The substeps of the last :meth:`step` as MuJoCo recorded them.
+
+        Raises:
+            RuntimeError: the world does not record, no step was taken, or the last step
+                was longer than the record (``frame_skip`` substeps).
+        """
+        if self.record is None:
+            raise RuntimeError("World.substeps: this world does not record (control_dt_s)")
+        n = self._last_n_substeps
+        if not 1 <= n <= self.record.n_samples:
+            raise RuntimeError(f"World.substeps: the last step took {n} substeps; the record "
+                               f"holds 1 to {self.record.n_samples}")
+        return self.record.read(self.data, n)
 
     def __setstate__(self, state: dict) -> None:
         """Unpickle, then restore the sleep counters ``MjData``'s pickle drops."""
@@ -235,8 +279,22 @@ class World:
 
     def _robot_body_names(self) -> list[str]:
         """The robot's bodies: ``base``, ``link1`` ... ``linkN`` and the payload bodies."""
-        names = ["base", *(f"link{i + 1}" for i in range(len(self.joint_names)))]
+        return self._robot_bodies(list(self.joint_names))
+
+    def _robot_bodies(self, joints: list[str]) -> list[str]:
+        names = ["base", *(f"link{i + 1}" for i in range(len(joints)))]
         return names + [n for n in PAYLOAD_BODIES if _has_body(self.model, n)]
+
+    def _collision_bodies(self, bodies: list[str]) -> list[str]:
+        """Those of ``bodies`` that carry a collision geom."""
+        m = self.model
+        colliding = {int(m.geom_bodyid[g]) for g in range(m.ngeom) if m.geom_contype[g] != 0}
+        return [b for b in bodies if m.body(b).id in colliding]
+
+    def _human_collision_geoms(self) -> list[str]:
+        m = self.model
+        return [name for g in range(m.ngeom)
+                if (name := m.geom(g).name).startswith("human") and m.geom_contype[g] != 0]
 
     def _robot_masses(self) -> RobotMasses:
         moving = sum(
