@@ -22,6 +22,16 @@ _ENTRY_POINTS = {
     "phri_envs/LWR4HumanAdversary-v0": "phri_envs.envs.human_adversary:LWR4HumanAdversaryEnv",
 }
 
+#: Vector entry points (``gymnasium.make_vec(id, num_envs, "vector_entry_point")``): the
+#: physics of the sub-envs stepped together on ``mujoco.batch`` (``phri_envs.envs.vector``).
+_VECTOR_ENTRY_POINTS = {
+    "phri_envs/KR5Collab-v0": "phri_envs.envs.vector:kr5_collab",
+    "phri_envs/LWR4Energy-v0": "phri_envs.envs.vector:lwr4_energy",
+    "phri_envs/KR5HumanAdversary-v0": "phri_envs.envs.vector:kr5_human_adversary",
+    "phri_envs/LWR4HumanAdversary-v0": "phri_envs.envs.vector:lwr4_human_adversary",
+}
+
 # Episodes end with their scenario (the envs truncate themselves), so no TimeLimit here.
 for _env_id in ENV_IDS:
-    register(id=_env_id, entry_point=_ENTRY_POINTS[_env_id])
+    register(id=_env_id, entry_point=_ENTRY_POINTS[_env_id],
+             vector_entry_point=_VECTOR_ENTRY_POINTS[_env_id])

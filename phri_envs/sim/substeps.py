@@ -29,6 +29,11 @@ of its substep, like ``MjData`` after ``mj_step``):
 A sensor of a sleeping segment is not evaluated and repeats its last value (MuJoCo's sleep):
 a segment falls asleep only after ``mjMINAWAKE`` steps at rest, not in contact with the
 awake robot, so that value is "no contact".
+
+Cost (KR5 scene, MuJoCo 4.1, CPU time, interleaved): with both people awake a 12-substep step
+took 320 us with these sensors and 285 without (+12 %), the 46 human geoms' contact sensors
+nearly all of it (+30 us; the robot bodies', the joints' and the histories' lengths
+did not register); with the people asleep their sensors are skipped.
 """
 
 from __future__ import annotations
@@ -49,8 +54,8 @@ RSI interface delivers the mean of the cycle's 1 kHz samples)."""
 #: Numbers per slot of a human geom's contact sensor: found, force (3), pos (3), normal (3),
 #: linvel (3); and of a robot body's: found, pos (3).
 HUMAN_SLOT, ROBOT_SLOT = 13, 4
-#: Slots (contact points) per human geom and per robot body.
-SLOTS = 2
+#: Slots (contact points) per human geom, and per robot body.
+HUMAN_SLOTS, ROBOT_SLOTS = 2, 2
 _BITS = {"found": 0, "force": 1, "pos": 4, "normal": 5, "linvel": 7}
 
 
@@ -81,12 +86,12 @@ def add_substep_sensors(
         s = add(f"gt/contact/{geom}", contact)
         s.objtype, s.objname = mujoco.mjtObj.mjOBJ_GEOM, geom
         s.reftype, s.refname = mujoco.mjtObj.mjOBJ_XBODY, robot_root
-        s.intprm[:3] = [human_data, maxforce, SLOTS]
+        s.intprm[:3] = [human_data, maxforce, HUMAN_SLOTS]
     robot_data = (1 << _BITS["found"]) | (1 << _BITS["pos"])
     for body in robot_bodies:
         s = add(f"gt/contact/{body}", contact)
         s.objtype, s.objname = mujoco.mjtObj.mjOBJ_BODY, body
-        s.intprm[:3] = [robot_data, maxforce, SLOTS]
+        s.intprm[:3] = [robot_data, maxforce, ROBOT_SLOTS]
     for joint in robot_joints:
         for prefix, kind in (("gt/q/", mujoco.mjtSensor.mjSENS_JOINTPOS),
                              ("gt/qdot/", mujoco.mjtSensor.mjSENS_JOINTVEL)):
@@ -283,8 +288,8 @@ class Substeps:
         rows = np.asarray(self.rows[substeps])
         h = self.history
         # The "found" value of every human geom's slot at those substeps: (geom, step, slot).
-        slot_start = (rows * SLOTS * HUMAN_SLOT)[None, :, None] + \
-            (np.arange(SLOTS) * HUMAN_SLOT)[None, None, :]
+        slot_start = (rows * HUMAN_SLOTS * HUMAN_SLOT)[None, :, None] + \
+            (np.arange(HUMAN_SLOTS) * HUMAN_SLOT)[None, None, :]
         base = r._human_values[:, None, None] + slot_start
         geom_i, step_i, slot_i = np.nonzero(h[base] > 0.0)
         order = np.lexsort((slot_i, geom_i, step_i))  # by substep, then geom and slot
@@ -294,9 +299,9 @@ class Substeps:
         # The robot bodies' slots (found, pos) at the substeps with a point.
         steps = np.unique(step_i)
         robot = h[r._robot_values[:, None, None]
-                  + (rows[steps] * SLOTS * ROBOT_SLOT)[None, :, None]
-                  + np.arange(SLOTS * ROBOT_SLOT)[None, None, :]]
-        robot = robot.reshape(len(r.robot_bodies), len(steps), SLOTS, ROBOT_SLOT)
+                  + (rows[steps] * ROBOT_SLOTS * ROBOT_SLOT)[None, :, None]
+                  + np.arange(ROBOT_SLOTS * ROBOT_SLOT)[None, None, :]]
+        robot = robot.reshape(len(r.robot_bodies), len(steps), ROBOT_SLOTS, ROBOT_SLOT)
         body = np.full(len(geom_i), -1, dtype=np.int64)
         for i, (k, pos) in enumerate(zip(np.searchsorted(steps, step_i).tolist(),
                                          values[:, 4:7], strict=True)):

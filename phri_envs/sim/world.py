@@ -163,6 +163,9 @@ class World:
         self.record = (SubstepRecord(self.model, self.joint_names)
                        if control_dt_s is not None else None)
         self._last_n_substeps = 0
+        self.step_hook: Callable[[World, int], None] | None = None
+        """When set (``phri_envs.envs.vector``), :meth:`step` hands the substeps to it (after
+        ``prepare_physics``) instead of calling ``mj_step``: ``hook(world, n_substeps)``."""
         self._torque_index: np.ndarray | None = None
 
     # -- lifecycle ----------------------------------------------------------------------
@@ -194,7 +197,10 @@ class World:
         self.prepare_physics()
         self._last_n_substeps = n_substeps
         if after_substep is None:
-            mujoco.mj_step(model, data, nstep=n_substeps)
+            if self.step_hook is not None:
+                self.step_hook(self, n_substeps)
+            else:
+                mujoco.mj_step(model, data, nstep=n_substeps)
             return
         for _ in range(n_substeps):
             mujoco.mj_step(model, data)
@@ -214,6 +220,12 @@ class World:
             raise RuntimeError(f"World.substeps: the last step took {n} substeps; the record "
                                f"holds 1 to {self.record.n_samples}")
         return self.record.read(self.data, n)
+
+    def __getstate__(self) -> dict:
+        """Pickled without its step hook (a vector env's, which stays behind)."""
+        state = self.__dict__.copy()
+        state["step_hook"] = None
+        return state
 
     def __setstate__(self, state: dict) -> None:
         """Unpickle, then restore the sleep counters ``MjData``'s pickle drops."""
