@@ -15,8 +15,9 @@ Usage (from anywhere, once installed; ``make bench`` runs the quick default)::
 
 Output folder (``--out``, default ``out/bench``): ``<suite>.csv`` (the suite's rows),
 ``<suite>.json`` (rows, data, figures, timing, options), the suite's PNG figures under
-``<suite>/``, and ``summary.md``: the run's command, date, machine and git commit, a status
-table, then every suite's Markdown section with its figures.
+``<suite>/``, and ``summary.md``: the run's command, date, machine and git commit, the
+targets missed (every suite row whose ``verdict`` is "MISSED", as the perf suite gives
+them), a status table, then every suite's Markdown section with its figures.
 
 Exit status: 0 when every selected suite ran; 1 when a suite raised (the others still run;
 the traceback goes to stderr and the summary) or a suite named with ``--suite`` is
@@ -261,8 +262,21 @@ def write_outputs(outcomes: list[SuiteOutcome], options: SuiteOptions, out: Path
         f"- total wall time: {total_wall_s:.1f} s; CPU time {sum(o.cpu_s for o in outcomes):.1f} s "
         "(this process and its workers; on a loaded machine compare this, not the wall time)",
         "",
-        "| suite | status | wall (s) | CPU (s, with workers) | note |", "|---|---|---|---|---|",
     ]
+    misses = [(o.name, r) for o in outcomes if o.result is not None
+              for r in o.result.rows if r.get("verdict") == "MISSED"]
+    if misses:
+        lines += ["## Targets missed", "",
+                  "| suite | subject | case | quantity | value | target |",
+                  "|---|---|---|---|---|---|"]
+        for name, r in misses:
+            value = r.get("value")
+            shown = f"{value:.3g}" if isinstance(value, float) else str(value)
+            lines.append(f"| {name} | {r.get('subject', '')} | {r.get('case', '')} | "
+                         f"{r.get('quantity', '')} | {shown} | {r.get('target', '')} |")
+        lines.append("")
+    lines += ["| suite | status | wall (s) | CPU (s, with workers) | note |",
+              "|---|---|---|---|---|"]
     for o in outcomes:
         note = o.message.strip().splitlines()[-1] if o.message else ""
         lines.append(f"| {o.name} | {o.status} | {o.wall_s:.1f} | {o.cpu_s:.1f} | "

@@ -8,7 +8,9 @@ Run as ``python -m phri_envs.bench.env_perf [--steps N] [--cases NAME ...]``. Ta
   ``KR5Supervisor`` at most 120 us per cycle (1 % of Tc);
 - issue 6: ``LWR4Energy-v0`` under ``EnergyShield`` driven by ``paper_policy``: at least
   3,000 steps/s with oracle distance, at least 1,000 with depth sensing;
-- issue 7: the adversary envs at least 1,500 env steps/s on 2 cores (750 per core).
+- issue 7: the adversary envs at least 1,500 env steps/s on 2 cores (750 per core);
+- the perf issue (14): the LWR4 under ``EnergyShield`` at most 2.0 times the physics time
+  with oracle distance, 3.0 with depth sensing (the KR5's 2.0 as issue 5).
 
 How it is measured. Every case runs in this process, on one core, ``steps`` env steps in
 blocks of ``block`` steps. Each block is timed twice, interleaved so that both share the
@@ -80,10 +82,10 @@ CASES: tuple[EnvCase, ...] = (
             shield="detector", target_steps_s=4000.0, target_ratio=2.0, issue=5),
     EnvCase("lwr4_energy_oracle", "phri_envs/LWR4Energy-v0",
             {"scenario": "paper", "distance_sensing": "oracle"}, shield="energy",
-            target_steps_s=3000.0, issue=6),
+            target_steps_s=3000.0, target_ratio=2.0, issue=6),
     EnvCase("lwr4_energy_depth", "phri_envs/LWR4Energy-v0",
             {"scenario": "paper", "distance_sensing": "depth"}, shield="energy",
-            target_steps_s=1000.0, issue=6),
+            target_steps_s=1000.0, target_ratio=3.0, issue=6),
     EnvCase("kr5_adversary", "phri_envs/KR5HumanAdversary-v0",
             {"objective": "missed_detection"}, policy="random", target_steps_s=750.0, issue=7),
     EnvCase("lwr4_adversary", "phri_envs/LWR4HumanAdversary-v0",
