@@ -38,6 +38,7 @@ nav:
   - Reproductions: reproductions.md
   - Benchmark (phri-bench): benchmark.md
   - Training an adversary: adversary.md
+  - Speed and vector envs: speed.md
   - Adding a robot or a scenario: extending.md
   - Reference (docstrings):
       - reference/safety_info.md
@@ -50,4 +51,7 @@ nav:
       - reference/energy_shield.md
       - reference/scenarios.md
       - reference/phri_bench.md
+      - reference/substeps.md
+      - reference/limb_springs.md
+      - reference/vector.md
   - Reference results: results/summary.md

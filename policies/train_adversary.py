@@ -10,8 +10,10 @@ Usage (from the repository root)::
 The envs run in a ``SubprocVecEnv`` over the available cores (``--n-envs``, default the
 cores this process may use; ``--vec dummy`` steps them in this process instead, which wins
 when other work keeps the cores busy: the workers of a ``SubprocVecEnv`` step in
-lockstep), wrapped as ``policies.common.make_wrapped_env`` (flattened observation, action
-rescaled to [-1, 1]). A progress bar shows the steps (tqdm/rich).
+lockstep; ``--vec batch`` makes them the adversary id's vector env, one process whose
+sub-envs' physics runs on ``mujoco.batch`` threads, ``policies.vector_env``), wrapped as
+``policies.common.make_wrapped_env`` (flattened observation, action rescaled to [-1, 1]).
+A progress bar shows the steps (tqdm/rich).
 
 The env is trained with its potential-based ``approach`` shaping term (``--approach-shaping``,
 beta in 1/m; the env's ``approach_shaping_per_m``): without it the objectives' rewards are
@@ -55,9 +57,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--steps", type=int, default=200_000, help="total env steps")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--n-envs", type=int, default=len(os.sched_getaffinity(0)))
-    parser.add_argument("--vec", choices=("subproc", "dummy"), default="subproc",
-                        help="SubprocVecEnv (one process per env) or DummyVecEnv (all in "
-                             "this process: better on a machine whose cores are busy)")
+    parser.add_argument("--vec", choices=("subproc", "dummy", "batch"), default="subproc",
+                        help="SubprocVecEnv (one process per env), DummyVecEnv (all in "
+                             "this process: better on a machine whose cores are busy) or "
+                             "batch (the id's vector env: physics on mujoco.batch threads)")
     parser.add_argument("--n-steps", type=int, default=512,
                         help="PPO rollout length per env")
     parser.add_argument("--episode-duration-s", type=float, default=10.0)
@@ -177,8 +180,15 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
     kwargs = env_kwargs_of(args)
     factory = EnvFactory(env_id, kwargs, args.action_repeat)
     factory()  # validate the arguments here, before forking
-    vec_cls = SubprocVecEnv if args.n_envs > 1 and args.vec == "subproc" else DummyVecEnv
-    venv = vec_cls([factory] * args.n_envs)
+    if args.vec == "batch":
+        from policies.vector_env import make_vec_env
+
+        venv = make_vec_env(env_id, args.n_envs, kwargs, action_repeat=args.action_repeat)
+        vec_name = "PhriVectorEnv"
+    else:
+        vec_cls = SubprocVecEnv if args.n_envs > 1 and args.vec == "subproc" else DummyVecEnv
+        venv = vec_cls([factory] * args.n_envs)
+        vec_name = vec_cls.__name__
     venv.seed(args.seed)
     model = make_model(args.algo, venv, args.seed, args.n_steps, args.tensorboard, args.gamma)
     wall0, cpu0 = time.perf_counter(), time.process_time()
@@ -199,7 +209,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
         "algo": args.algo,
         "seed": args.seed,
         "n_envs": args.n_envs,
-        "vec_env": vec_cls.__name__,
+        "vec_env": vec_name,
         "n_steps_per_env": args.n_steps if args.algo == "ppo" else None,
         "gamma": args.gamma,
         "action_repeat": args.action_repeat,

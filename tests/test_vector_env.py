@@ -142,3 +142,34 @@ def test_bad_vector_arguments_are_value_errors() -> None:
                      num_threads=-1)
     with pytest.raises(ValueError, match=r"^num_envs"):
         gym.make_vec("phri_envs/KR5Collab-v0", num_envs=0, vectorization_mode=MODE)
+
+
+def test_the_sb3_adapter_follows_sb3s_vecenv_convention_and_ppo_learns_on_it() -> None:
+    """SB3's VecEnv over the batched adversary env: flattened observations, a finished
+    env's reset observation at once and its last one in ``terminal_observation``."""
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3 import PPO
+
+    from policies.vector_env import make_vec_env
+
+    venv = make_vec_env("phri_envs/KR5HumanAdversary-v0", n_envs=2,
+                        env_kwargs={"objective": "missed_detection",
+                                    "episode_duration_s": 0.06}, num_threads=1)
+    obs = venv.reset()
+    assert obs.shape == (2, *venv.observation_space.shape)
+    ends = 0
+    for _ in range(12):
+        actions = np.stack([venv.action_space.sample() for _ in range(2)])
+        obs, rewards, dones, infos = venv.step(actions)
+        assert obs.shape == (2, *venv.observation_space.shape) and rewards.dtype == np.float32
+        for done, info in zip(dones, infos, strict=True):
+            if done:
+                ends += 1
+                assert info["terminal_observation"].shape == venv.observation_space.shape
+                assert "episode" in info  # VecMonitor's statistics
+    assert ends >= 2
+    model = PPO("MlpPolicy", venv, n_steps=32, batch_size=64, n_epochs=1, device="cpu",
+                seed=0)
+    model.learn(total_timesteps=128)
+    assert model.num_timesteps >= 128
+    venv.close()

@@ -34,6 +34,9 @@ REFERENCE_MODULES: tuple[tuple[str, str], ...] = (
     ("energy_shield", "phri_envs.shields.energy_shield"),
     ("scenarios", "phri_envs.humans.scenarios"),
     ("phri_bench", "phri_envs.bench.cli"),
+    ("substeps", "phri_envs.sim.substeps"),
+    ("limb_springs", "phri_envs.sim.limb_springs"),
+    ("vector", "phri_envs.envs.vector"),
 )
 
 _ROLE = re.compile(r":(?:class|func|meth|mod|data|attr|obj|exc):`(~?)([^`]+)`")
