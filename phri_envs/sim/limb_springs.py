@@ -138,8 +138,7 @@ class LimbSprings:
         self._left_inverse = np.array([_left_product(_conjugate(f.ref_quat)) for f in frames]
                                       ).reshape(n, 4, 4)
         qpos = np.array([f.qpos_adr for f in frames], dtype=np.int64).reshape(n, 1)
-        self._slide_qpos = qpos + np.arange(3)
-        self._ball_qpos = qpos + 3 + np.arange(4)
+        self._spring_qpos = (qpos + np.arange(7)).ravel()  # 3 slides, then the ball's 4
         self._dof = np.array([f.dof_adr for f in frames], dtype=np.int64)
         self._tree = np.array([model.body_treeid[f.body] for f in frames], dtype=np.int64)
         self._pos = np.full((n, 3), np.nan)
@@ -157,21 +156,18 @@ class LimbSprings:
         quat = data.mocap_quat[self.target_mocap]
         if np.array_equal(pos, self._pos) and np.array_equal(quat, self._quat):
             return  # no target moved (people at rest, steady phases)
-        moved = np.any(pos != self._pos, axis=1) | np.any(quat != self._quat, axis=1)
-        rows = np.flatnonzero(moved)
-        offset = pos[rows] - self._ref_pos[rows]
-        model.qpos_spring[self._slide_qpos[rows]] = np.einsum("nij,nj->ni", self._axes[rows],
-                                                              offset)
-        model.qpos_spring[self._ball_qpos[rows]] = np.einsum("nij,nj->ni",
-                                                             self._left_inverse[rows],
-                                                             quat[rows])
-        self._pos[rows] = pos[rows]
-        self._quat[rows] = quat[rows]
+        spring = np.empty((len(self.frames), 7))
+        spring[:, :3] = np.einsum("nij,nj->ni", self._axes, pos - self._ref_pos)
+        spring[:, 3:] = np.einsum("nij,nj->ni", self._left_inverse, quat)
+        model.qpos_spring[self._spring_qpos] = spring.ravel()
         if wake:
-            asleep = rows[data.tree_asleep[self._tree[rows]] >= 0]
-            if asleep.size:
+            moved = np.any(pos != self._pos, axis=1) | np.any(quat != self._quat, axis=1)
+            asleep = moved & (data.tree_asleep[self._tree] >= 0)
+            if asleep.any():
                 # MuJoCo wakes a sleeping tree whose velocity is not exactly zero.
                 data.qvel[self._dof[asleep]] = mujoco.mjMINVAL
+        self._pos[:] = pos
+        self._quat[:] = quat
 
     def forget(self) -> None:
         """Make the next :meth:`sync` rewrite every rest pose (after a reset)."""
