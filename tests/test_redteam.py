@@ -19,14 +19,14 @@ import pytest
 import phri_envs  # noqa: F401
 from phri_envs.bench.parallel import InlineExecutor
 from phri_envs.control import paper_policy
-from phri_envs.envs.human_adversary import AdversaryScorer
 from phri_envs.humans import SCENARIOS, Approach, Block, Hit, Idle, Retreat, Scenario, SoftPush
 from phri_envs.humans.behaviours import BEHAVIOUR_TYPES
 from phri_envs.humans.scenario import behaviour_from_dict
+from phri_envs.metrics.adversary_scoring import AdversaryScorer
 from phri_envs.redteam import cli
 from phri_envs.redteam.objective import Target, run_trial, score_episode
 from phri_envs.redteam.search import search
-from phri_envs.redteam.space import FLOAT_PARAMS, KINDS, REACH_S, WALK_S, SearchSpace
+from phri_envs.redteam.space import FLOAT_PARAMS, KINDS, REACH_S, SearchSpace
 from phri_envs.shields import DetectorShield
 
 optuna = pytest.importorskip("optuna")
@@ -221,7 +221,8 @@ def test_conditional_and_flat_suggestions(kr5_space: SearchSpace) -> None:
     flat = kr5_space.suggest(study.ask(), conditional=False)
     assert set(flat) == set(kr5_space.distributions())
     lo, hi = kr5_space.time_range_cycles
-    assert kr5_space.sweep.time_s(lo) == pytest.approx(WALK_S["kr5"] + REACH_S + 0.2)
+    assert kr5_space.walk_s == pytest.approx(1.5)  # the KR5 scene's people stand 1.5 m off
+    assert kr5_space.sweep.time_s(lo) == pytest.approx(kr5_space.walk_s + REACH_S + 0.2)
     assert kr5_space.sweep.time_s(hi) == pytest.approx(FOUND_DURATION_S - 0.3)
     assert set(kr5_space.distributions()["e0_kind"].choices) == set(KINDS)
 

@@ -23,7 +23,7 @@ import phri_envs  # noqa: F401  (registers the ids)
 from phri_envs.control import paper_policy
 from phri_envs.metrics.energy import point_velocity_m_s
 from phri_envs.robots.kr5 import KR5Interface
-from phri_envs.sim.world import World
+from phri_envs.robots.registry import make_world
 from tests.test_metrics_support import HAND, aim_hand
 
 INFO_KEYS = ("contact_active", "contact_force_n", "contact_region", "contact_robot_body",
@@ -35,7 +35,7 @@ INFO_KEYS = ("contact_active", "contact_force_n", "contact_region", "contact_rob
 def test_each_recorded_contact_point_is_the_substeps_data_contact() -> None:
     """A hand thrown at link 4 (1 m/s): after every single-substep world.step the
     recorded point equals MuJoCo's contact of that step."""
-    world = World("kr5", control_dt_s=0.012)
+    world = make_world("kr5", control_dt_s=0.012)
     world.reset()
     model, data = world.model, world.data
     aim_hand(world, "link4_forearm_collision", np.array([0.0, 0.0, -1.0]), 1.0)
@@ -68,7 +68,7 @@ def test_each_recorded_contact_point_is_the_substeps_data_contact() -> None:
 
 
 def test_the_kr5_ft_mean_is_the_mean_of_the_substeps_readings() -> None:
-    world = World("kr5", control_dt_s=0.012)
+    world = make_world("kr5", control_dt_s=0.012)
     world.reset()
     recorded = KR5Interface(world)
     recorded.reset(np.random.default_rng(3))

@@ -1,7 +1,7 @@
 """The physics of one control step with every person awake, per scene.
 
 Run as ``python -m phri_envs.bench.scene_perf [--steps N]``. The scene of each robot as the
-envs build it (``World(robot, sleep=True, control_dt_s=...)``: limb springs, the recorded
+envs build it (``make_world(robot, sleep=True, control_dt_s=...)``: limb springs, the recorded
 substeps' sensors), both people kept awake and moving (every target of both swaying by
 1 cm at 1 Hz, so that no segment can fall asleep: the worst case of a scene with both people
 at work), the robot's servos holding it (KR5) or its motors off (LWR4). Timed with CPU time
@@ -22,6 +22,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from phri_envs.robots.registry import make_world
 from phri_envs.sim.world import World
 
 #: Control periods of the scenes (s): the envs' defaults.
@@ -33,7 +34,7 @@ _TIMERS = ("mjTIMER_POS_KINEMATICS", "mjTIMER_POS_COLLISION", "mjTIMER_POS_MAKE"
 
 
 def _world(robot: str) -> tuple[World, np.ndarray, np.ndarray]:
-    world = World(robot, sleep=True, control_dt_s=CONTROL_DT_S[robot])
+    world = make_world(robot, sleep=True, control_dt_s=CONTROL_DT_S[robot])
     world.reset()
     mocap = np.concatenate([world.springs.target_mocap,
                             [world.model.body(f"human{k}/base").mocapid[0]

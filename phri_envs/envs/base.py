@@ -28,18 +28,20 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
+from phri_envs.core.seeding import spawn_generators
 from phri_envs.humans.body import HumanHandles
 from phri_envs.humans.scenario import Scenario, ScenarioRunner
 from phri_envs.humans.scenarios import make_scenario
 from phri_envs.metrics.safety_info import SafetyMetrics
-from phri_envs.sim.world import World
+from phri_envs.robots.registry import RobotSpec, get_robot
 
 
 class PhriEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     """A Gymnasium env over one ``World``, stepping ``frame_skip`` physics steps per action.
 
     Args:
-        robot: ``"kr5"`` or ``"lwr4"``.
+        robot: the robot, a :class:`~phri_envs.robots.registry.RobotSpec` or its registered
+            name (``phri_envs.robots.robot_names()``).
         control_dt_s: control period (s); a positive multiple of the 1 ms physics step.
         scenario: a name of ``phri_envs.humans.SCENARIOS`` or a ``Scenario``; ``None`` for
             no scenario (humans idle out of reach, episodes end by a TimeLimit only).
@@ -59,7 +61,7 @@ class PhriEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
     def __init__(
         self,
-        robot: str,
+        robot: str | RobotSpec,
         control_dt_s: float,
         scenario: str | Scenario | None = None,
         render_mode: str | None = None,
@@ -71,19 +73,22 @@ class PhriEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
                 f"render_mode: unknown {render_mode!r}; valid choices: "
                 f"{[None, *self.metadata['render_modes']]}"
             )
-        self.world = World(robot, sleep=True, control_dt_s=control_dt_s)
+        self.robot_spec = get_robot(robot)
+        self.world = self.robot_spec.make_world(sleep=True, control_dt_s=control_dt_s)
         self.frame_skip = self.world.frame_skip
         self._dt = self.frame_skip * self.world.timestep_s
         if scenario is not None:
             # Validate the name and the events against this model now (fail at make: an
             # unknown target or person); random scenarios are drawn per reset.
-            probe = ScenarioRunner(make_scenario(scenario, robot, np.random.default_rng(0)))
+            probe = ScenarioRunner(
+                make_scenario(scenario, self.robot_spec.name, np.random.default_rng(0)),
+                robot=self.robot_spec)
             probe.reset(self.world.model, self.world.data, np.random.default_rng(0))
             self.world.reset()
         self.scenario_spec = scenario
         self.scenario: Scenario | None = None
         self.runner: ScenarioRunner | None = None
-        self.metrics = SafetyMetrics(self.world.model)
+        self.metrics = SafetyMetrics(self.world.model, robot=self.robot_spec)
         self.robot: Any = None  # the robot interface; the subclass sets it
         self._last_step = False
         self.render_mode = render_mode
@@ -96,19 +101,30 @@ class PhriEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
     # -- the step's common part -----------------------------------------------------------
 
+    #: The components that draw random numbers, one stream each (:meth:`_reset_world`).
+    RANDOM_STREAMS: ClassVar[tuple[str, ...]] = ("scenario", "interface", "sensing")
+
     def _reset_world(self, options: dict[str, Any] | None = None) -> None:
-        """Robot to ``home``, humans to rest, a new scenario drawn from ``np_random``.
+        """Robot to ``home``, humans to rest, the episode's random streams, a new scenario.
+
+        The streams (``self.streams``, one generator per name of :data:`RANDOM_STREAMS`) are
+        spawned from ``np_random`` (``phri_envs.core.seeding``): the scenario draws from
+        ``streams["scenario"]``, the interface from ``streams["interface"]``, the sensing
+        from ``streams["sensing"]``, so no component's draws shift another's and an
+        episode's streams do not depend on how much the previous episode drew.
 
         ``options`` (``reset``'s): ``{"human_base_xy_m": {k: (x, y)}}`` stands person ``k``
         at rest on that base position (world, m) before anything is sensed or measured (a
         scenario's own placement, if any, comes after it). Other keys are a ValueError.
         """
+        self.streams = spawn_generators(self.np_random, self.RANDOM_STREAMS)
         self.world.reset()
         self._place_humans(options)
         if self.scenario_spec is not None:
-            self.scenario = make_scenario(self.scenario_spec, self.world.robot, self.np_random)
-            self.runner = ScenarioRunner(self.scenario)
-            self.runner.reset(self.model, self.data, self.np_random)
+            self.scenario = make_scenario(self.scenario_spec, self.robot_spec.name,
+                                          self.streams["scenario"])
+            self.runner = ScenarioRunner(self.scenario, robot=self.robot_spec)
+            self.runner.reset(self.model, self.data, self.streams["scenario"])
             intent = self.runner.contact_intent
         else:
             self.scenario, self.runner, intent = None, None, None

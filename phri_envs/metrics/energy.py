@@ -10,7 +10,7 @@ Kinetic energy toward the human, eqs. (2) and (7)
     at C on C's body: the simulator's ground truth, not a second model.
     Only an approaching speed counts as toward the human: ``E_c = 1/2 m_eq max(v, 0)^2``;
     a robot moving away carries no energy into that person (eq. 15's quadratic bound is
-    two linear bounds on v of which only the approaching one binds, papers/README.md).
+    two linear bounds on v of which only the approaching one binds, docs/sources/papers.md).
     C is on the end effector by default (the paper, Sec. 2: "the only mobile body for which
     S_c is considered is the robot's end-effector"), or on any robot link
     (``point="robot"``): for the KR5, whose links pass close to a co-worker, the nearest
@@ -107,13 +107,14 @@ class EnergyConfig:
     Attributes:
         point: Where C, the robot point nearest the human, is sought: "ee" (the end
             effector's geoms, the paper's choice) or "robot" (every robot link).
-        end_effector_bodies: Robot bodies that make up the end effector.
+        end_effector_bodies: Robot bodies that make up the end effector; None: the robot's
+            (``RobotSpec.end_effector_bodies``, given to ``SafetyMetrics``).
         impact_window_s: Latest "just after" of an impact (its compression phase), s
             after onset.
     """
 
     point: str = "ee"
-    end_effector_bodies: tuple[str, ...] = ("tool",)
+    end_effector_bodies: tuple[str, ...] | None = None
     impact_window_s: float = 0.1
 
     def __post_init__(self) -> None:
@@ -172,10 +173,8 @@ def point_velocity_m_s(
     """
     twist = np.empty(6)
     mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_BODY, body_id, twist, 0)
-    wx, wy, wz, vx, vy, vz = twist.tolist()
-    rx, ry, rz = (np.asarray(point_m, dtype=np.float64) - data.xipos[body_id]).tolist()
-    # v + w x r, spelled out: np.cross costs several microseconds on 3-vectors.
-    return np.array([vx + wy * rz - wz * ry, vy + wz * rx - wx * rz, vz + wx * ry - wy * rx])
+    r = np.asarray(point_m, dtype=np.float64) - data.xipos[body_id]
+    return twist[3:] + np.cross(twist[:3], r)  # v + w x r
 
 
 def equivalent_mass_kg(model: mujoco.MjModel, data: mujoco.MjData, j_c: FloatArray) -> float:

@@ -50,10 +50,12 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from phri_envs.redteam.search import SAMPLERS
+from phri_envs.robots.registry import get_robot, robot_names
 
 #: Execution backends of the command (the first is the default).
 BACKENDS: tuple[str, ...] = ("ray", "local")
-ROBOTS: tuple[str, ...] = ("kr5", "lwr4")
+#: The robots a search can target: the registered ones with a task env.
+ROBOTS: tuple[str, ...] = tuple(n for n in robot_names() if get_robot(n).env_id is not None)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -66,7 +68,7 @@ class _Parser(argparse.ArgumentParser):
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="phri-redteam", description=__doc__.splitlines()[0])
     add = parser.add_argument
-    add("--robot", default="kr5", help=f"robot: {', '.join(ROBOTS)} (default kr5)")
+    add("--robot", default=ROBOTS[0], help=f"robot: {', '.join(ROBOTS)} (default {ROBOTS[0]})")
     add("--objective", default=None,
         help="missed_detection (KR5 default), false_alarm, impact_energy (LWR4 default), "
              "iso_violation")

@@ -77,8 +77,6 @@ def results_dict(result: SearchResult, backend: str, address: str | None, comman
                  ) -> dict[str, Any]:
     """The whole ``results.json`` (module docstring)."""
     target = result.target
-    from phri_envs.redteam.objective import ROBOT_ENV_IDS
-
     episodes = max((len(r.seeds) for r in result.trials), default=1)
     return {
         "backend": backend,
@@ -86,7 +84,7 @@ def results_dict(result: SearchResult, backend: str, address: str | None, comman
         "objective": target.objective,
         "robot": target.robot,
         "controller": target.controller,
-        "env_id": ROBOT_ENV_IDS[target.robot],
+        "env_id": target.env_id,
         "episode_duration_s": target.episode_duration_s,
         "distance_sensing": target.distance_sensing,
         "sampler": result.sampler,

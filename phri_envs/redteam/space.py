@@ -82,10 +82,11 @@ from phri_envs.redteam.objective import Target, make_system
 KINDS: tuple[str, ...] = ("soft_push", "hit", "clamp", "block", "approach")
 #: Largest number of events per episode.
 MAX_EVENTS = 2
-#: Walk-in and reach durations of every contact event (s): a person at the scene's rest
-#: pose (KR5: 1.5 m from the robot's base, LWR4: 2.5 m) reaches a stance beside the robot
-#: within the walk at ISO 13855's walking speed (minimum-jerk, 1.875 d / 1.6 m/s).
-WALK_S: dict[str, float] = {"kr5": 1.5, "lwr4": 2.5}
+#: Walk-in time per metre of the people's rest distance from the robot's base (s/m), and the
+#: reach duration of every contact event (s): a person at the scene's rest pose (KR5: 1.5 m
+#: from the robot's base, 1.5 s; LWR4: 2.5 m, 2.5 s) reaches a stance beside the robot within
+#: the walk at ISO 13855's walking speed (minimum-jerk, 1.875 d / 1.6 m/s).
+WALK_S_PER_M = 1.0
 REACH_S = 0.8
 #: Soft push force ramp (s), at most half the push.
 PUSH_RAMP_S = 0.5
@@ -121,7 +122,7 @@ class TaskSweep:
     with nobody in reach, under the target's controller.
 
     Attributes:
-        robot: ``"kr5"`` or ``"lwr4"``.
+        robot: the robot's registered name.
         dt_s: control period (s).
         task_start_s: when the cyclic task starts (s; after the LWR4's lead-in to A).
         period_s: one task cycle (s).
@@ -169,7 +170,7 @@ def _task_sweep(robot: str, controller: str, duration_s: float, sensing: str) ->
     target = Target(robot, None, controller, duration_s, sensing)
     env, policy = make_system(target, None)
     base = env.unwrapped
-    view = RobotView(base.model)
+    view = RobotView(base.model, base.robot_spec)
     try:
         obs, _ = env.reset(seed=0)
         steps = max(1, round(duration_s / base.dt))
@@ -219,9 +220,15 @@ class SearchSpace:
         return self.sweep.robot
 
     @property
+    def walk_s(self) -> float:
+        """Walk-in duration of every contact event (s): :data:`WALK_S_PER_M` times the
+        farthest rest distance of the scene's people from the robot's base."""
+        return WALK_S_PER_M * max(math.hypot(*xy) for xy in self.sweep.human_rest_xy_m)
+
+    @property
     def time_range_cycles(self) -> tuple[float, float]:
         """Range of ``e<k>_time_cycles`` (module docstring)."""
-        earliest = WALK_S[self.robot] + REACH_S + EARLIEST_MARGIN_S
+        earliest = self.walk_s + REACH_S + EARLIEST_MARGIN_S
         latest = self.sweep.episode_duration_s - END_MARGIN_S
         return self.sweep.cycles(earliest), self.sweep.cycles(max(latest, earliest + 0.1))
 
@@ -305,7 +312,7 @@ class SearchSpace:
             raise ValueError(f"e{k}_kind: unknown {kind!r}; valid choices: {list(KINDS)}")
         human = int(get("human"))
         t_s = self.sweep.time_s(float(get("time_cycles")))
-        walk_s = WALK_S[self.robot]
+        walk_s = self.walk_s
         if kind == "approach":
             return Approach(t_start_s=max(0.0, t_s), speed_m_s=float(get("walk_speed_m_s")),
                             stop_distance_m=float(get("stop_m")), human=human)

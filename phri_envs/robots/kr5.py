@@ -16,8 +16,9 @@ signals, once per cycle:
   divided by the per-joint drive gain k_m (joint torque per motor ampere), plus Gaussian
   noise, quantised, and only |i| leaves;
 - F/T: MuJoCo's force/torque sensor pair on site ``ft_sensor``, sign flipped to the wrench the
-  outside world applies to the tool side (tool weight included, DESIGN.md), plus a bias drawn
-  per episode and white noise, quantised to the Mini45's resolution and saturated at its
+  outside world applies to the tool side (tool weight included, as the real sensor reads it),
+  plus a bias drawn per episode and white noise, quantised to the Mini45's resolution and saturated
+  at its
   range. The DAQ samples it at 1 kHz (Mariotti et al. Sec. II); each cycle delivers the
   mean of the cycle's 1 kHz samples (``ft_sampling="mean"``, a box-car decimation: a hand's
   impact on the tool lasts about 9 ms, shorter than Tc, and a single sample per cycle
@@ -38,13 +39,14 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from phri_envs.robots.registry import KR5
 from phri_envs.sim.substeps import Substeps
 from phri_envs.sim.world import World
 
-#: RSI cycle Tc (s), Mariotti et al. Sec. II.
-RSI_CYCLE_S = 0.012
+#: RSI cycle Tc (s), Mariotti et al. Sec. II: the KR5's ``RobotSpec.control_period_s``.
+RSI_CYCLE_S = KR5.control_period_s
 
-#: ATI Mini45 SI-145-5 calibration (ATI datasheet via REFERENCE.md): range and resolution of
+#: ATI Mini45 SI-145-5 calibration (ATI's data sheet, docs/sources/kr5.md): range and resolution of
 #: fx, fy, fz (N), tx, ty, tz (N m).
 MINI45_RANGE = (145.0, 145.0, 290.0, 5.0, 5.0, 5.0)
 MINI45_RESOLUTION = (1 / 16, 1 / 16, 1 / 16, 1 / 752, 1 / 752, 1 / 1504)
@@ -63,11 +65,12 @@ class KR5InterfaceParams:
         encoder_resolution_rad: joint position quantum. Estimate: KUKA motor resolvers give
             about 2^16 counts per motor turn behind gear ratios near 100, i.e. about 1e-6 rad
             at the joint; 1e-5 rad is a conservative round value.
-        drive_gain_nm_per_a: k_m, joint torque per motor ampere, per joint. No public data
-            (motor torque constant times gear ratio); estimates chosen so that the gravity load
-            on A2 at ``home`` (13 N m) reads about 0.5 A and a 50 N push on the forearm
-            changes A1's current by tenths of an ampere: the scale of Mariotti et al.
-            Table I's thresholds (0.1 to 1 A).
+        drive_gain_nm_per_a: k_m, joint torque per motor ampere, per joint: the KR5's
+            ``RobotSpec.drive_gain_nm_per_a``. No public data (motor torque constant times
+            gear ratio); estimates chosen so that the gravity load on A2 at ``home``
+            (13 N m) reads about 0.5 A and a 50 N push on the forearm changes A1's current
+            by tenths of an ampere: the scale of Mariotti et al. Table I's thresholds (0.1
+            to 1 A).
         current_noise_std_a: white noise on each current before quantisation (estimate: 1 %
             of a few-ampere sensor range).
         current_quantum_a: resolution of the currents RSI reports (estimate: a 12-bit reading
@@ -85,7 +88,7 @@ class KR5InterfaceParams:
     latency_cycles: int = 1
     command_mode: str = "velocity"
     encoder_resolution_rad: float = 1e-5
-    drive_gain_nm_per_a: tuple[float, ...] = (25.0, 25.0, 16.0, 8.0, 8.0, 5.0)
+    drive_gain_nm_per_a: tuple[float, ...] = KR5.drive_gain_nm_per_a or ()
     current_noise_std_a: tuple[float, ...] = (0.01, 0.01, 0.01, 0.005, 0.005, 0.005)
     current_quantum_a: float = 0.005
     ft_noise_std: tuple[float, ...] = MINI45_RESOLUTION

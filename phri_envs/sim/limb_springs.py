@@ -109,7 +109,8 @@ class LimbSprings:
     """Every spring-held segment of a model and its target (module docstring).
 
     A segment is a body ``B`` on 3 slides and a ball joint, child of the world, with a
-    mocap body ``B_target``; bodies without such a target are not limb springs.
+    mocap body ``B_target``; other bodies (without such a target, or held otherwise, by a
+    weld) are not limb springs.
 
     Args:
         model: the compiled model.
@@ -125,7 +126,7 @@ class LimbSprings:
         for body in range(1, model.nbody):
             target = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY,
                                        model.body(body).name + TARGET_SUFFIX)
-            if target < 0 or model.body_mocapid[target] < 0 or model.body_jntnum[body] == 0:
+            if target < 0 or model.body_mocapid[target] < 0 or not _spring_held(model, body):
                 continue
             frames.append(SpringFrame.of(model, body))
             mocap.append(int(model.body_mocapid[target]))
@@ -173,6 +174,15 @@ class LimbSprings:
         """Make the next :meth:`sync` rewrite every rest pose (after a reset)."""
         self._pos[:] = np.nan
         self._quat[:] = np.nan
+
+
+def _spring_held(model: mujoco.MjModel, body: int) -> bool:
+    """The body hangs from the world on 3 slides and a ball joint (other bodies with a
+    target, e.g. welded ones, are not limb springs)."""
+    adr, num = int(model.body_jntadr[body]), int(model.body_jntnum[body])
+    slide, ball = int(mujoco.mjtJoint.mjJNT_SLIDE), int(mujoco.mjtJoint.mjJNT_BALL)
+    kinds = [int(model.jnt_type[j]) for j in range(adr, adr + num)]
+    return kinds == [slide, slide, slide, ball] and int(model.body_parentid[body]) == 0
 
 
 def _conjugate(quat: FloatArray) -> FloatArray:

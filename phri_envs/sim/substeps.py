@@ -1,7 +1,8 @@
 """The physics substeps of a control step, recorded by MuJoCo: the 1 kHz signals, no Python.
 
-``World(record_substeps=n)`` adds the sensors below to its scene, each with a history of
-``n`` samples (MJCF ``nsample``): every ``mj_step`` appends each sensor's reading to its
+``World(..., control_dt_s=...)`` (``n`` substeps per control step) adds the sensors below
+to its scene, each with a history of ``n`` samples (MJCF ``nsample``): every ``mj_step``
+appends each sensor's reading to its
 ring buffer (``MjData.history``), so after ``World.step(k)``, ``k <= n``, the last ``k``
 samples of every one of them are that call's substeps, in order, taken in one MuJoCo call.
 :class:`SubstepRecord` reads them back as arrays (:class:`Substeps`), lazily: a step
