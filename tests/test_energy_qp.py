@@ -211,9 +211,10 @@ def test_point_c_terms_are_those_of_the_tool_point_nearest_the_sensed_human_poin
 
 
 def test_the_bound_of_eq_15_holds_at_point_c() -> None:
-    """With sensed human points, (15) bounds the tool point's energy toward them (the
-    first-order rows; the held-step prediction: test_the_held_step_prediction_...)."""
-    qp = controller(predict_hold=False)
+    """The paper's method (segments="end_effector"): with sensed human points, (15) bounds
+    the tool point's energy toward them (the first-order rows; the held-step prediction:
+    test_the_held_step_prediction_...)."""
+    qp = controller(predict_hold=False, segments="end_effector")
     checked = 0
     for s in random_states(60, seed=13):
         x, rot = PIN.frame_pose(s.q, "flange")
@@ -235,6 +236,273 @@ def test_the_bound_of_eq_15_holds_at_point_c() -> None:
         assert r.kinetic_energy_next_j == pytest.approx(0.5 * m_eq * v_next**2, abs=1e-9)
         checked += 1
     assert checked > 40
+
+
+# -- per segment --------------------------------------------------------------------------
+
+#: The LWR4's moving segments and the MuJoCo geom of each (lwr4.xml).
+SEGMENT_GEOMS = {"link1": "link1_collision", "link2": "link2_collision",
+                 "link3": "link3_collision", "link4": "link4_collision",
+                 "link5": "link5_collision", "link6": "link6_collision",
+                 "link7": "link7_collision", "tool": "tool_collision"}
+
+
+def points_near_the_arm(q: np.ndarray, rng: np.random.Generator, count: int) -> np.ndarray:
+    """Human points 2 cm to 0.5 m off random segments' origins, in random directions."""
+    names = list(SEGMENT_GEOMS)
+    out = []
+    for _ in range(count):
+        origin, _ = PIN.frame_pose(q, names[int(rng.integers(len(names)))])
+        direction = rng.normal(size=3)
+        out.append(origin + rng.uniform(0.09, 0.55) * direction / np.linalg.norm(direction))
+    return np.array(out)
+
+
+def point_kinematics(q: np.ndarray, q_dot: np.ndarray, segment: str, point: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """J_C (3 x 7) and J_dot_C q_dot of a point fixed to a segment, from RobotModel's frame
+    methods (the segment body's frame, then the rigid-body offset)."""
+    origin, _ = PIN.frame_pose(q, segment)
+    J6 = PIN.frame_jacobian(q, segment)
+    acc = PIN.frame_jdot_qdot(q, q_dot, segment)
+    r = point - origin
+    w = J6[3:] @ q_dot
+    J_c = J6[:3] + np.cross(J6[3:].T, r).T  # v + w x r
+    a_c = acc[:3] + np.cross(acc[3:], r) + np.cross(w, np.cross(w, r))
+    return J_c, a_c
+
+
+def test_the_segments_point_c_and_distance_match_mujoco_geometry() -> None:
+    """C, n and d of every pair against MuJoCo's collision geoms at the same q
+    (``metrics.distance.points_to_geoms_distance_m``, the analytic point-to-geom distance):
+    equal for capsules and spheres; a cylinder's capsule is never farther than the cylinder
+    (by at most its radius)."""
+    from phri_envs.metrics.distance import points_to_geoms_distance_m
+
+    model = mujoco.MjModel.from_xml_path(str(LWR4_XML))
+    data = mujoco.MjData(model)
+    qp = controller(energy_constraints=False)
+    rng = np.random.default_rng(21)
+    checked = {"exact": 0, "cylinder": 0}
+    for _ in range(20):
+        q = rng.uniform(0.9 * qp.q_min_rad, 0.9 * qp.q_max_rad)
+        data.qpos[:] = q
+        mujoco.mj_forward(model, data)
+        points = points_near_the_arm(q, rng, 6)
+        r = qp.solve(q, np.zeros(7), PIN.frame_pose(q, "flange")[0], np.zeros(3), np.zeros(3),
+                     HumanSensing(1.0, [1.0, 0.0, 0.0], points_m=points))
+        pairs = r.pairs
+        assert pairs is not None and len(pairs) == 8 * 6  # every segment with every point
+        for k in range(len(pairs)):
+            g = model.geom(SEGMENT_GEOMS[pairs.segment[k]]).id
+            point = points[pairs.point_index[k]]
+            true = float(points_to_geoms_distance_m(
+                point[None], [model.geom_type[g]], model.geom_size[g][None],
+                data.geom_xpos[g][None], data.geom_xmat[g][None])[0])
+            if pairs.distance_m[k] >= 0.0:  # outside: C on the surface, n from C to P
+                np.testing.assert_allclose(pairs.direction[k] * pairs.distance_m[k],
+                                           point - pairs.point_c_m[k], atol=1e-12)
+            else:  # inside the capsule: C is the point itself
+                np.testing.assert_allclose(pairs.point_c_m[k], point, atol=1e-12)
+            if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_CYLINDER:
+                assert true - model.geom_size[g][0] - 1e-12 <= pairs.distance_m[k] <= true + 1e-12
+                checked["cylinder"] += 1
+            else:
+                assert pairs.distance_m[k] == pytest.approx(true, abs=1e-9)
+                checked["exact"] += 1
+    assert checked["exact"] > 500 and checked["cylinder"] > 150
+
+
+def test_the_bound_of_eq_15_holds_for_every_segment_and_point() -> None:
+    """Per segment (the default): (15) bounds the energy of C on every segment toward every
+    sensed point at its own distance and mass, recomputed here from RobotModel's frame
+    Jacobians (first-order rows). Pruned pairs cannot reach their bound either."""
+    qp = controller(predict_hold=False)
+    assert qp.params.segments == "all"
+    rng = np.random.default_rng(22)
+    checked = binding = pruned = 0
+    for s in random_states(60, seed=23):
+        points = points_near_the_arm(s.q, rng, 4)
+        human = HumanSensing(s.human.distance_m, s.human.direction, points_m=points)
+        r = qp.solve(s.q, s.q_dot, s.x_des, s.v_des, s.a_des, human)
+        if r.status != "optimal":
+            continue
+        pairs = r.pairs
+        assert pairs is not None
+        dt = qp.params.delta_t_s
+        M = PIN.mass_matrix(s.q)
+        drift = PIN.bias_forces(s.q + dt * s.q_dot, s.q_dot) - PIN.bias_forces(s.q, s.q_dot)
+        for k in range(len(pairs)):
+            J_c, a_c = point_kinematics(s.q, s.q_dot, pairs.segment[k], pairs.point_c_m[k])
+            n = pairs.direction[k]
+            J_n = n @ J_c
+            v_next = (J_n @ (s.q_dot + dt * r.q_ddot_rad_s2) + dt * n @ a_c
+                      - 0.5 * dt * J_n @ np.linalg.solve(M, drift))
+            m_eq = equivalent_mass_kg(J_n, M)
+            assert pairs.equivalent_mass_kg[k] == pytest.approx(m_eq, rel=1e-9)
+            if math.isinf(m_eq):  # C cannot move along n (a point on joint 1's axis)
+                assert pairs.kinetic_energy_next_j[k] == 0.0
+                continue
+            e_next = 0.5 * m_eq * v_next**2
+            assert pairs.kinetic_energy_next_j[k] == pytest.approx(e_next, rel=1e-9, abs=1e-12)
+            assert pairs.kinetic_energy_limit_j[k] == pytest.approx(
+                kinetic_energy_limit_j(pairs.distance_m[k]))
+            assert e_next <= pairs.kinetic_energy_bound_j[k] + TOL
+            binding += e_next > 0.99 * pairs.kinetic_energy_bound_j[k]
+            pruned += not pairs.constrained[k]
+            checked += 1
+        # The scalar fields are the pair with the largest ratio to its limit now.
+        ratios = pairs.kinetic_energy_j / pairs.kinetic_energy_limit_j
+        assert r.kinetic_energy_limit_ratio == pytest.approx(ratios.max())
+        assert r.kinetic_energy_j == pytest.approx(pairs.kinetic_energy_j[ratios.argmax()])
+    assert checked > 800 and binding > 30 and pruned > 10, (checked, binding, pruned)
+
+
+def held_step_mujoco_at(s: State, tau: np.ndarray, segment: str, point: np.ndarray,
+                        n: np.ndarray) -> tuple[float, float]:
+    """v toward n and 1/m_eq of a point fixed to a segment after 15 ms under tau held, on
+    lwr4.xml (MuJoCo's state, mass matrix and mj_jac at the point)."""
+    model = mujoco.MjModel.from_xml_path(str(LWR4_XML))
+    data = mujoco.MjData(model)
+    body = model.body(segment).id
+    data.qpos[:], data.qvel[:] = s.q, s.q_dot
+    mujoco.mj_forward(model, data)
+    local = data.xmat[body].reshape(3, 3).T @ (point - data.xpos[body])
+    data.ctrl[:] = tau
+    mujoco.mj_step(model, data, nstep=CONTROL_STEPS)
+    mujoco.mj_forward(model, data)
+    M = np.zeros((7, 7))
+    jac = np.zeros((3, 7))
+    mujoco.mj_fullM(model, data, M)
+    moved = data.xpos[body] + data.xmat[body].reshape(3, 3) @ local
+    mujoco.mj_jac(model, data, jac, None, moved, body)
+    J_c = n @ jac
+    return float(J_c @ data.qvel), float(J_c @ np.linalg.solve(M, J_c))
+
+
+def test_the_held_step_prediction_of_every_segment_matches_mujoco() -> None:
+    """kinetic_energy_next_j of each constrained pair (held step, default) against MuJoCo
+    after the 15 physics steps: the body point C on links 1-7 and the tool, its n."""
+    qp = controller()
+    rng = np.random.default_rng(24)
+    errors = []
+    segments = set()
+    for s in random_states(40, seed=25):
+        if s.contact is not None:
+            continue
+        human = HumanSensing(1.0, [1.0, 0.0, 0.0], points_m=points_near_the_arm(s.q, rng, 3))
+        r = qp.solve(s.q, s.q_dot, s.x_des, s.v_des, s.a_des, human)
+        if r.status != "optimal" or r.pairs is None:
+            continue
+        pairs = r.pairs
+        for k in np.flatnonzero(pairs.constrained).tolist():
+            if pairs.kinetic_energy_next_j[k] < 0.5 * pairs.kinetic_energy_bound_j[k]:
+                continue  # where the bound binds
+            v, inv_m = held_step_mujoco_at(s, r.tau_nm, pairs.segment[k], pairs.point_c_m[k],
+                                           pairs.direction[k])
+            e_mujoco = 0.5 * v * v / inv_m
+            errors.append(abs(math.sqrt(e_mujoco / pairs.kinetic_energy_next_j[k]) - 1))
+            segments.add(pairs.segment[k])
+    errors_a = np.array(errors)
+    assert errors_a.size > 100 and len(segments) == 8, (errors_a.size, segments)
+    # Measured (speed error, 129 pairs): 0.59 % median, 3.1 % at worst. Less accurate than
+    # at the end effector (0.11 %, 1.1 %: test_the_held_step_prediction_matches_mujoco):
+    # the bound holds link points of large equivalent mass to a few cm/s, where the
+    # simulator's soft Coulomb friction of the proximal joints, which the model's smoothed
+    # one only approximates, weighs more (without friction on either side: 0.15 %, 0.66 %).
+    assert np.median(errors_a) < 0.01 and errors_a.max() < 0.05, (np.median(errors_a),
+                                                                  errors_a.max())
+
+
+def test_a_switch_of_nearest_point_is_already_constrained() -> None:
+    """The tool moves at 0.5 m/s toward a hand 0.4 m away while the torso, 0.3 m away, is
+    across its motion: the paper's method bounds the speed toward the nearest point (the
+    torso) only, so the energy toward the hand, the nearest point a few steps later, stays
+    far above its limit; per segment, toward both points, it is bounded at once."""
+    q = np.array(LWR4_HOME_Q_RAD)
+    tip, rot = PIN.frame_pose(q, "tool_tip")
+    J = PIN.frame_jacobian(q, "tool_tip")[:3]
+    motion = np.array([0.0, 1.0, 0.0])
+    q_dot = np.linalg.pinv(J) @ (0.5 * motion)
+    hand = tip + 0.4 * motion + 0.025 * motion
+    torso = tip + np.array([0.3 + 0.025, 0.0, 0.0])
+    x, _ = PIN.frame_pose(q, "flange")
+    v_des = motion  # the task wants to keep going
+    results = {}
+    for mode in ("end_effector", "all"):
+        qp = controller(segments=mode)
+        human = HumanSensing(0.3, [1.0, 0.0, 0.0], point_m=torso,
+                             points_m=np.array([torso, hand]))
+        r = qp.solve(q, q_dot, x + 0.015 * motion, v_des, np.zeros(3), human)
+        assert r.status == "optimal", mode
+        J_c, _ = point_kinematics(q, q_dot, "tool", tip)
+        v_next = motion @ J_c @ (q_dot + 0.015 * r.q_ddot_rad_s2)
+        m_eq = equivalent_mass_kg(motion @ J_c, PIN.mass_matrix(q))
+        results[mode] = 0.5 * m_eq * v_next**2
+    limit_hand = kinetic_energy_limit_j(0.4)
+    assert results["end_effector"] > 5 * limit_hand, results  # the paper: unbounded
+    assert results["all"] <= 1.05 * limit_hand, results
+
+
+def test_contact_of_a_segment_gets_the_potential_energy_constraint() -> None:
+    """A hand 1 cm from link 5 (below contact_distance_m) while the task pulls the flange
+    5 cm along x: (16) bounds the energy stored at link 5's contact point."""
+    q = np.array(LWR4_HOME_Q_RAD)
+    origin, rot = PIN.frame_pose(q, "link5")
+    hand = origin + rot @ np.array([0.0, 0.015, 0.095]) + (0.06 + 0.01) * np.array([1.0, 0, 0])
+    x, _ = PIN.frame_pose(q, "flange")
+    target = x + np.array([0.05, 0.0, 0.0])
+    zero = np.zeros(3)
+    human = HumanSensing(0.3, [1.0, 0.0, 0.0], points_m=hand[None],
+                         point_segments=("link5",))
+    r = controller(e_p_safe_j=0.0).solve(q, np.zeros(7), target, zero, zero, human)
+    assert r.status == "optimal"
+    assert "potential_energy_x[link5]" in r.active_constraints, r.active_constraints
+    J_c, a_c = point_kinematics(q, np.zeros(7), "link5", r.pairs.point_c_m[0])
+    assert (J_c @ r.q_ddot_rad_s2 + a_c)[0] == pytest.approx(0.0, abs=1e-9)
+    free = controller(e_p_safe_j=0.0, segments="end_effector").solve(
+        q, np.zeros(7), target, zero, zero, human)
+    assert (J_c @ free.q_ddot_rad_s2)[0] > 0.1  # without it, pushed toward the target
+
+
+def test_point_segments_pair_each_point_with_its_segment_only() -> None:
+    q = np.array(LWR4_HOME_Q_RAD)
+    points = points_near_the_arm(q, np.random.default_rng(26), 3)
+    human = HumanSensing(1.0, [1.0, 0.0, 0.0], points_m=points,
+                         point_segments=("link5", "tool", "link5"))
+    r = controller().solve(q, np.zeros(7), PIN.frame_pose(q, "flange")[0], np.zeros(3),
+                           np.zeros(3), human)
+    assert r.pairs is not None
+    assert sorted(zip(r.pairs.segment, r.pairs.point_index.tolist(), strict=True)) == [
+        ("link5", 0), ("link5", 2), ("tool", 1)]
+    only = controller(segments=("link5",)).solve(
+        q, np.zeros(7), PIN.frame_pose(q, "flange")[0], np.zeros(3), np.zeros(3), human)
+    assert set(only.pairs.segment) == {"link5"}
+
+
+def test_bad_segments_and_points_name_the_argument() -> None:
+    for bad in ("everything", (), ("link5", 3)):
+        with pytest.raises(ValueError, match="^segments:"):
+            EnergyQPParams(segments=bad)  # type: ignore[arg-type]
+    for bad_list in (("link9",), ("base",), ("link5", "flange")):
+        with pytest.raises(ValueError, match=r"^segments: .*valid choices: \['link1'"):
+            EnergyQP(PIN, EnergyQPParams(segments=bad_list))
+    for field, value in [("contact_distance_m", -0.01), ("e_c_safe_j", -0.02),
+                         ("d_safe_m", -0.3), ("e_c_max_j", -1.0), ("k_j_per_m", -0.4)]:
+        with pytest.raises(ValueError, match=field):
+            EnergyQPParams(**{field: value})  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match=r"human\.points_m"):
+        HumanSensing(1.0, [1.0, 0.0, 0.0], points_m=np.zeros((2, 2)))
+    with pytest.raises(ValueError, match=r"human\.points_m"):
+        HumanSensing(1.0, [1.0, 0.0, 0.0], points_m=np.full((1, 3), np.nan))
+    with pytest.raises(ValueError, match=r"human\.point_segments"):
+        HumanSensing(1.0, [1.0, 0.0, 0.0], points_m=np.zeros((2, 3)),
+                     point_segments=("link5",))
+    q = np.array(LWR4_HOME_Q_RAD)
+    human = HumanSensing(1.0, [1.0, 0.0, 0.0], points_m=np.ones((1, 3)),
+                         point_segments=("link9",))
+    with pytest.raises(ValueError, match=r"human\.point_segments: 'link9'"):
+        controller().solve(q, np.zeros(7), np.zeros(3), np.zeros(3), np.zeros(3), human)
 
 
 # -- the QP on random states --------------------------------------------------------------

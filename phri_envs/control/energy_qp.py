@@ -244,12 +244,26 @@ import qpsolvers
 import scipy.sparse as spa
 from numpy.typing import ArrayLike, NDArray
 
+from phri_envs.control.robot_capsules import RobotCapsules
 from phri_envs.robots.model import RobotModel
 
 FloatArray = NDArray[np.float64]
 
 #: The LWR4 ``home`` keyframe of lwr4.xml (rad): the default posture of the null space.
 LWR4_HOME_Q_RAD: tuple[float, ...] = (0.0, -0.5, 0.0, 1.5, 0.0, -1.1, 0.0)
+
+#: ``EnergyQPParams.segments``: the paper's end effector alone, or every moving segment.
+SEGMENTS_END_EFFECTOR = "end_effector"
+SEGMENTS_ALL = "all"
+SEGMENT_MODES: tuple[str, ...] = (SEGMENTS_ALL, SEGMENTS_END_EFFECTOR)
+#: A pair's rows of (15) are dropped (``prune_unreachable``) when the largest speed it can
+#: reach within the step is below (1 - PRUNE_MARGIN) of its bound: the margin covers the
+#: held step's correction of the first-order speed (a few per cent, module docstring).
+PRUNE_MARGIN = 0.2
+#: Sensed distance below which the human counts as in contact (m): constraint (16) applies.
+#: An estimate: the sensing's resolution near the robot (its self filter pads the robot
+#: by 1 cm, ``phri_envs.metrics.distance``).
+CONTACT_DISTANCE_M = 0.02
 
 #: Distances to the policy's torque the shield objective can minimise (module docstring).
 SHIELD_METRICS: tuple[str, ...] = ("kinetic", "torque")
@@ -379,7 +393,25 @@ class EnergyQPParams:
             the robot's own motion since the sensors' capture (module docstring). Off by
             default: no measured gain.
         energy_frame: frame whose velocity toward the human enters (7) and (15) (the point
-            from which the sensing pipeline measures the distance).
+            from which the sensing pipeline measures the distance) with
+            ``segments="end_effector"``.
+        segments: the robot segments whose energy (7) toward the sensed human points is
+            bounded (module docstring, "Per segment"): "all" (default), every moving body
+            with a collision geom (the LWR4: ``link1`` ... ``link7`` and ``tool``), each
+            toward every human point sensed for it, at its own distance and with its own
+            equivalent mass; a tuple of body names, those; "end_effector", the paper's
+            method alone (Sec. 3: "the only mobile body for which S_c is considered is the
+            robot's end-effector"), the one point C on ``energy_segment`` toward the
+            nearest sensed point, at the sensed distance.
+        contact_distance_m: with per-segment constraints, a segment within this distance
+            (m, its own geometry to a sensed human point) is in contact and gets the
+            potential-energy constraint (16) at that point (module docstring); the
+            ``contact`` argument of :meth:`EnergyQP.solve` adds (16) at ``task_frame``.
+        prune_unreachable: with per-segment constraints, drop the rows of (15) of a pair
+            that no admissible acceleration can bring to its bound within the step (its
+            speed plus delta_t times the largest |J_C q_ddot| the box of (14) allows, below
+            ``1 - PRUNE_MARGIN`` of the bound): they cannot bind, and a smaller problem
+            solves faster. False: every pair gets its rows.
         model_joint_damping: include the model's viscous joint damping D q_dot in b (the
             robot's own model; Coulomb friction is left out: it is not smooth).
         speed_limits_rad_s: q_dot_M = -q_dot_m (rad/s); None: the MJCF custom numeric
@@ -428,6 +460,9 @@ class EnergyQPParams:
     brake_time_s: float = 0.075
     task_frame: str = "flange"
     energy_frame: str = "flange"
+    segments: str | tuple[str, ...] = SEGMENTS_ALL
+    contact_distance_m: float = CONTACT_DISTANCE_M
+    prune_unreachable: bool = True
     energy_segment: tuple[str, str] | None = ("flange", "tool_tip")
     energy_segment_radius_m: float = 0.025
     distance_from_point: bool = False
@@ -448,7 +483,8 @@ class EnergyQPParams:
         non_negative = ("k_j_per_m", "d_safe_m", "task_kp_per_s2", "task_kd_per_s",
                         "posture_weight", "posture_damping_m", "posture_kp_per_s2",
                         "posture_kd_per_s", "energy_segment_radius_m",
-                        "hold_friction_smoothing_rad_s", "hold_tolerance")
+                        "hold_friction_smoothing_rad_s", "hold_tolerance",
+                        "contact_distance_m")
         for name in non_negative:
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
@@ -470,6 +506,14 @@ class EnergyQPParams:
         ):
             raise ValueError(f"e_p_safe_j: must be >= 0 and finite or None, got "
                              f"{self.e_p_safe_j}")
+        if isinstance(self.segments, str):
+            if self.segments not in SEGMENT_MODES:
+                raise ValueError(f"segments: unknown {self.segments!r}; valid choices: "
+                                 f"{SEGMENT_MODES} or a tuple of robot body names")
+        elif not (isinstance(self.segments, tuple) and self.segments
+                  and all(isinstance(x, str) for x in self.segments)):
+            raise ValueError(f"segments: expected {SEGMENT_MODES} or a non-empty tuple of "
+                             f"robot body names, got {self.segments!r}")
         if self.shield_metric not in SHIELD_METRICS:
             raise ValueError(f"shield_metric: unknown {self.shield_metric!r}; valid choices: "
                              f"{SHIELD_METRICS}")
@@ -508,11 +552,19 @@ class HumanSensing:
             it. Then C of eq. (2) is the end-effector point nearest it (on
             ``EnergyQPParams.energy_segment``) and n runs from C to it, instead of the
             energy frame's origin and ``direction`` (module docstring).
+        points_m: (k, 3) human points (world, m) for the per-segment constraints
+            (``EnergyQPParams.segments``): the nearest points of the nearby human parts;
+            None: ``point_m`` alone, if given.
+        point_segments: for each of ``points_m``, the robot segment (body name) it was
+            sensed for, whose energy toward it is bounded; None: every segment toward every
+            point.
     """
 
     distance_m: float
     direction: FloatArray
     point_m: FloatArray | None = None
+    points_m: FloatArray | None = None
+    point_segments: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
         d = _scalar("human.distance_m", self.distance_m)
@@ -526,6 +578,30 @@ class HumanSensing:
         object.__setattr__(self, "direction", n / norm)
         if self.point_m is not None:
             object.__setattr__(self, "point_m", _finite_vector("human.point_m", self.point_m, 3))
+        if self.points_m is not None:
+            try:
+                points = np.asarray(self.points_m, dtype=np.float64)
+            except (TypeError, ValueError):
+                raise ValueError(f"human.points_m: expected (k, 3) numbers, got "
+                                 f"{self.points_m!r}") from None
+            if points.ndim != 2 or points.shape[1] != 3 or not np.isfinite(points).all():
+                raise ValueError(f"human.points_m: expected finite (k, 3) points, got shape "
+                                 f"{points.shape}")
+            object.__setattr__(self, "points_m", points)
+        if self.point_segments is not None:
+            names = tuple(self.point_segments)
+            count = 0 if self.points_m is None else self.points_m.shape[0]
+            if len(names) != count or not all(isinstance(x, str) for x in names):
+                raise ValueError(f"human.point_segments: expected {count} segment names (one "
+                                 f"per point of points_m), got {self.point_segments!r}")
+            object.__setattr__(self, "point_segments", names)
+
+    def human_points(self) -> FloatArray | None:
+        """The points of the per-segment constraints: ``points_m``, else ``point_m`` as a
+        (1, 3) array, else None."""
+        if self.points_m is not None:
+            return self.points_m
+        return None if self.point_m is None else self.point_m.reshape(1, 3)
 
 
 @dataclass(frozen=True, eq=False)
@@ -545,6 +621,47 @@ class ContactState:
         if self.x_star_m is not None:
             x_star = _finite_vector("contact.x_star_m", self.x_star_m, 3)
             object.__setattr__(self, "x_star_m", x_star)
+
+
+@dataclass(frozen=True, eq=False)
+class EnergyPairs:
+    """The pairs (robot segment i, human point j) of eq. (7) in one solve, one entry each.
+
+    Attributes:
+        segment: the robot segment of each pair (body name; "end_effector" with
+            ``segments="end_effector"``).
+        point_index: index of the pair's human point in ``HumanSensing.human_points()``
+            (-1: the sensed direction alone, no point).
+        point_c_m: (P, 3) C, the segment's point nearest the human point, at step k
+            (world, m).
+        direction: (P, 3) n, unit vector from C toward the human point.
+        distance_m: d_i of (9)-(10), from C to the human point (the sensed distance with
+            ``segments="end_effector"``), m.
+        equivalent_mass_kg: m_eq of eq. (2) at C along n (``inf``: C cannot move along n).
+        kinetic_energy_j: eq. (7), 1/2 m_eq v^2 at step k (J).
+        kinetic_energy_next_j: eq. (15) at k+1 under the returned command, as predicted
+            (J).
+        kinetic_energy_limit_j: eqs. (9)-(10) at d_i (J).
+        kinetic_energy_bound_j: the bound (15) on kinetic_energy_next_j (J; NaN without
+            the energy constraints).
+        constrained: whether the pair's rows were in the QP (False: pruned as unreachable,
+            ``EnergyQPParams.prune_unreachable``, or immovable along n, or no constraints).
+    """
+
+    segment: tuple[str, ...]
+    point_index: NDArray[np.intp]
+    point_c_m: FloatArray
+    direction: FloatArray
+    distance_m: FloatArray
+    equivalent_mass_kg: FloatArray
+    kinetic_energy_j: FloatArray
+    kinetic_energy_next_j: FloatArray
+    kinetic_energy_limit_j: FloatArray
+    kinetic_energy_bound_j: FloatArray
+    constrained: NDArray[np.bool_]
+
+    def __len__(self) -> int:
+        return len(self.segment)
 
 
 @dataclass(frozen=True, eq=False)
@@ -579,6 +696,12 @@ class EnergyQPResult:
         solve_time_s: wall time of solving (s): the backend call, the solution check and
             the braking QP when there is one.
         cycle_time_s: wall time of the whole :meth:`EnergyQP.solve` (s).
+        kinetic_energy_limit_ratio: the largest E_i / E_c_limit(d_i) over the pairs at
+            the current state (the controller's own, from its model and the sensed
+            points); NaN without a human. The scalar kinetic-energy fields above are those
+            of the pair that reaches it (the end effector with ``segments="end_effector"``).
+        pairs: every (robot segment, human point) pair of eq. (7) the controller evaluated
+            (:class:`EnergyPairs`); None without a human.
     """
 
     tau_nm: FloatArray
@@ -595,6 +718,8 @@ class EnergyQPResult:
     task_accel_m_s2: FloatArray
     solve_time_s: float
     cycle_time_s: float
+    kinetic_energy_limit_ratio: float = math.nan
+    pairs: EnergyPairs | None = None
 
     @property
     def braking(self) -> bool:
@@ -636,12 +761,6 @@ def kinetic_energy_toward(
         return 0.0
     v = float(J_c @ np.asarray(q_dot, dtype=float))
     return 0.5 * m_eq * v * v
-
-
-#: Sensed distance below which the human counts as in contact (m): constraint (16) applies.
-#: An estimate: the sensing's resolution near the robot (its self filter pads the robot
-#: by 1 cm, ``phri_envs.metrics.distance``).
-CONTACT_DISTANCE_M = 0.02
 
 
 def sensed_human(
@@ -789,6 +908,14 @@ class EnergyQP:
             if length2 < 1e-12:
                 raise ValueError(f"energy_segment: the frames {p.energy_segment!r} coincide")
             self._segment_axis = (start, end - start, length2)
+        #: The segments of the per-segment constraints (None: the end effector alone).
+        self.capsules: RobotCapsules | None = None
+        self._segment_joint_ids: tuple[int, ...] = ()
+        if p.segments != SEGMENTS_END_EFFECTOR:
+            self.capsules = RobotCapsules(
+                robot_model, None if p.segments == SEGMENTS_ALL else p.segments)
+            self._segment_joint_ids = self.capsules.joint_ids
+        self._joint_terms: tuple[FloatArray, ...] = ()
         self._zeros = np.zeros(n)
         self._drift_data = robot_model.model.createData()
         self._euclidean = robot_model.model.nq == robot_model.model.nv  # revolute joints
@@ -917,112 +1044,129 @@ class EnergyQP:
 
         # (14): torque limits, tau_m - b <= M q_ddot <= tau_M - b; then (15), (16).
         tau_max = self.torque_limits_nm
-        extra_G: list[FloatArray] = []
-        extra_h: list[float] = []
-        extra_names: list[str] = []
+        extra_G: list[FloatArray] = []  # blocks of rows
+        extra_h: list[FloatArray] = []
+        extra_names: list[str | tuple[str, int]] = []  # (kind, pair): named when active
 
-        # (15): kinetic energy toward the human at k+1.
-        e_now = e_limit = e_bound = m_eq = v_free = math.nan
-        J_c: FloatArray | None = None
-        kinetic_row = -1  # index in extra_G of the approach row of (15)
-        scale = 0.0
-        if human is not None:
-            direction, J_e, jdot_qdot_e, point_c, d_now = self._energy_point(
-                human, q_dot, J_e, jdot_qdot_e)
-            distance = human.distance_m
-            if p.distance_from_point and math.isfinite(d_now):
-                distance = min(distance, d_now)
-            e_limit = kinetic_energy_limit_j(distance, p)
-            J_c = direction @ J_e
-            inv_m = float(J_c @ Minv @ J_c)
-            if inv_m > 1e-12:
-                m_eq = 1.0 / inv_m
-                v_now = float(J_c @ q_dot)
-                e_now = 0.5 * m_eq * v_now * v_now
-                # v_{k+1} = v_free + delta_t J_c q_ddot (module docstring).
-                v_free = v_now
-                if p.predict_jdot_qdot:
-                    v_free += p.delta_t_s * float(direction @ jdot_qdot_e)
-                if p.predict_bias_drift:
-                    v_free -= 0.5 * p.delta_t_s * float(J_c @ (Minv @ self._bias_drift(q, q_dot)))
-                if p.energy_constraints and math.isfinite(e_limit):
-                    e_bound = e_limit
-                    if p.limit_at_next_distance:
-                        d_next = human.distance_m - p.delta_t_s * math.sqrt(2.0 * e_limit * inv_m)
-                        e_bound = kinetic_energy_limit_j(d_next, p)
-                    v_max = math.sqrt(2.0 * e_bound * inv_m)
-                    # delta_t J_c q_ddot <= v_max - v_free, scaled to a unit row (the rows
-                    # of (15), (16) are normalised: first-order backends misjudge
-                    # feasibility on rows 100 times smaller than the torque rows).
-                    norm_c = math.sqrt(float(J_c @ J_c))
-                    scale = 1.0 / (p.delta_t_s * norm_c)
-                    row = J_c / norm_c
-                    kinetic_row = len(extra_G)
-                    extra_G.append(row)
-                    extra_h.append(scale * (v_max - v_free))
-                    extra_names.append("kinetic_energy_approach")
-                    if p.bound_receding:
-                        extra_G.append(-row)
-                        extra_h.append(scale * (v_max + v_free))
-                        extra_names.append("kinetic_energy_recede")
-            else:
-                m_eq, e_now, J_c = math.inf, 0.0, None
+        # (15): kinetic energy of each pair (segment, human point) toward the point at k+1.
+        kin = (None if human is None
+               else self._kinetic_pairs(human, q, q_dot, Minv, J_e, jdot_qdot_e))
+        constrained_pairs = np.zeros(0, dtype=np.intp)
+        scale = np.zeros(0)
+        e_bound = np.zeros(0)
+        if kin is not None:
+            count = kin.inv_m.size
+            movable = kin.inv_m > 1e-12
+            kin.m_eq = np.where(movable, 1.0 / np.where(movable, kin.inv_m, 1.0), math.inf)
+            kin.e_now = np.where(movable, 0.5 * np.where(movable, kin.m_eq, 0.0)
+                                 * kin.v_now**2, 0.0)
+            # v_{k+1} = v_free + delta_t J_c q_ddot (module docstring).
+            kin.v_free = kin.v_now.copy()
+            if p.predict_jdot_qdot:
+                kin.v_free += p.delta_t_s * kin.n_accel
+            if p.predict_bias_drift and movable.any():
+                drift = Minv @ self._bias_drift(q, q_dot)
+                kin.v_free -= 0.5 * p.delta_t_s * (kin.J_c @ drift)
+            kin.m_eq_next = kin.m_eq.copy()
+            e_bound = np.full(count, math.nan)
+            scale = np.zeros(count)
+            if p.energy_constraints:
+                finite = movable & np.isfinite(kin.e_limit)
+                safe_limit = np.where(finite, kin.e_limit, 0.0)
+                safe_inv_m = np.where(finite, kin.inv_m, 0.0)
+                e_bound = kin.e_limit.copy()
+                if p.limit_at_next_distance:
+                    reach = p.delta_t_s * np.sqrt(2.0 * safe_limit * safe_inv_m)
+                    e_bound = np.where(finite, _limit_j(kin.distance - reach, p), e_bound)
+                v_max = np.sqrt(2.0 * np.where(finite, e_bound, 0.0) * safe_inv_m)
+                if p.prune_unreachable and kin.per_segment:
+                    # The largest |J_c q_ddot| in the box of (14): sum_j |J_c,j| max |bound_j|.
+                    widest = np.maximum(np.abs(lb), np.abs(ub))
+                    reachable = np.abs(kin.v_free) + p.delta_t_s * (np.abs(kin.J_c) @ widest)
+                    finite &= reachable >= (1.0 - PRUNE_MARGIN) * v_max
+                constrained_pairs = np.flatnonzero(finite)
+            if constrained_pairs.size:
+                # delta_t J_c q_ddot <= v_max - v_free, scaled to a unit row (the rows of
+                # (15), (16) are normalised: first-order backends misjudge feasibility on
+                # rows 100 times smaller than the torque rows).
+                i = constrained_pairs
+                norm_c = np.sqrt(np.einsum("ij,ij->i", kin.J_c[i], kin.J_c[i]))
+                scale[i] = 1.0 / (p.delta_t_s * norm_c)
+                rows = kin.J_c[i] / norm_c[:, None]
+                approach_h = scale[i] * (v_max[i] - kin.v_free[i])
+                if p.bound_receding:  # approach and recede rows interleaved
+                    block = np.empty((2 * i.size, n))
+                    block[0::2], block[1::2] = rows, -rows
+                    h_block = np.empty(2 * i.size)
+                    h_block[0::2] = approach_h
+                    h_block[1::2] = scale[i] * (v_max[i] + kin.v_free[i])
+                    for pair in i.tolist():
+                        extra_names += [("kinetic_energy_approach", pair),
+                                        ("kinetic_energy_recede", pair)]
+                else:
+                    block, h_block = rows, approach_h
+                    extra_names += [("kinetic_energy_approach", pair) for pair in i.tolist()]
+                extra_G.append(block)
+                extra_h.append(h_block)
 
-        # (16): potential energy in contact, per world axis.
+        # (16): potential energy in contact, per world axis: at the task frame for a
+        # contact the caller names, at C of each segment the sensing puts in contact.
         e_p_limit = p.potential_energy_limit_j
-        m_axes = displacement = None
+        x_star = x_des if contact is None or contact.x_star_m is None else contact.x_star_m
+        displacement = x_star - x
+        applications: list[tuple[FloatArray, FloatArray, FloatArray]] = []  # m, J, J_dot q_dot
         if in_contact:
-            assert contact is not None
-            x_star = x_des if contact.x_star_m is None else contact.x_star_m
-            displacement = x_star - x
-            diag = ((J @ Minv) * J).sum(axis=1)
-            m_axes = np.where(diag > 1e-12, 1.0 / np.maximum(diag, 1e-12), 0.0)
-            for k in range(3 if p.energy_constraints else 0):
-                coef = m_axes[k] * displacement[k]
-                norm = abs(coef) * math.sqrt(float(J[k] @ J[k]))
-                if abs(displacement[k]) < 1e-9 or norm < 1e-12:
-                    continue
-                # coef (J_k q_ddot + (J_dot q_dot)_k) <= E_p_limit, as a unit row.
-                extra_G.append((coef / norm) * J[k])
-                extra_h.append((e_p_limit - coef * jdot_qdot[k]) / norm)
-                extra_names.append(f"potential_energy_{_AXES[k]}")
+            applications.append((self._axis_masses(J, Minv), J, jdot_qdot))
+            self._potential_rows(applications[-1], displacement, "", extra_G, extra_h,
+                                 extra_names)
+        if kin is not None and kin.per_segment:
+            for i, label in self._contact_pairs(kin):
+                J_point, a_point = self._point_terms(kin, i, q_dot)
+                applications.append((self._axis_masses(J_point, Minv), J_point, a_point))
+                self._potential_rows(applications[-1], displacement, label, extra_G,
+                                     extra_h, extra_names)
 
         # Every row, as C q_ddot <= d: G (torque, (15), (16)) then the box's -I and I.
-        m_g = 2 * n + len(extra_G)
+        m_g = 2 * n + len(extra_names)
         C = np.empty((m_g + 2 * n, n))
         C[:n] = M
         C[n : 2 * n] = -M
         if extra_G:
-            C[2 * n : m_g] = extra_G
+            C[2 * n : m_g] = np.concatenate(extra_G) if len(extra_G) > 1 else extra_G[0]
         C[m_g:] = self._box_rows
-        d = np.concatenate((tau_max - b, tau_max + b, extra_h, -lb, ub))
+        d = np.concatenate((tau_max - b, tau_max + b, *extra_h, -lb, ub))
 
         t_solve = time.perf_counter()
         status, q_ddot, active_rows = self._solve_qp(P, c, C, d, m_g, lb, ub)
-        m_eq_next = m_eq
-        if q_ddot is not None and p.predict_hold and kinetic_row >= 0 and J_c is not None:
+        if q_ddot is not None and p.predict_hold and constrained_pairs.size:
+            assert kin is not None
             # Held step (module docstring): v_{k+1} and 1/m_eq at k+1 integrated at the
             # solution's torque, (15) linearised around it; solve again if (15) binds or
             # breaks there (first pass) or breaks by more than hold_tolerance (later ones).
-            row = 2 * n + kinetic_row
-            rows = (row, row + 1) if p.bound_receding else (row,)
+            pairs = constrained_pairs
+            stride = 2 if p.bound_receding else 1
+            approach = 2 * n + stride * np.arange(pairs.size)  # the kinetic block is first
+            kinetic_end = 2 * n + stride * pairs.size
             t_hold = time.perf_counter()
             for iteration in range(p.hold_iterations):
-                v_hold, inv_m_next = self._hold(q, q_dot, M @ q_ddot + b, direction, point_c)
-                if inv_m_next <= 1e-12:
+                v_hold, inv_m_next = self._hold_pairs(q, q_dot, M @ q_ddot + b, kin, pairs)
+                ok = inv_m_next > 1e-12
+                if not ok.any():
                     break
-                m_eq_next = 1.0 / inv_m_next
-                dv = p.delta_t_s * float(J_c @ q_ddot)
-                v_free = v_hold - dv
-                v_max = math.sqrt(2.0 * e_bound * inv_m_next)
-                d[row] = scale * (v_max - v_free)
+                held, rows = pairs[ok], approach[ok]
+                kin.m_eq_next[held] = 1.0 / inv_m_next[ok]
+                dv = p.delta_t_s * (kin.J_c[held] @ q_ddot)
+                kin.v_free[held] = v_hold[ok] - dv
+                v_max = np.sqrt(2.0 * e_bound[held] * inv_m_next[ok])
+                d[rows] = scale[held] * (v_max - kin.v_free[held])
                 if p.bound_receding:
-                    d[row + 1] = scale * (v_max + v_free)
-                excess = abs(v_hold) - v_max  # (m/s) at this solution, exact in the model
+                    d[rows + 1] = scale[held] * (v_max + kin.v_free[held])
+                excess = np.abs(v_hold[ok]) - v_max  # (m/s) at this solution, in the model
                 if iteration == 0:
-                    again = excess > 0.0 or any(i in rows for i in active_rows.tolist())
+                    again = bool((excess > 0.0).any()) or bool(
+                        ((active_rows >= 2 * n) & (active_rows < kinetic_end)).any())
                 else:
-                    again = excess > p.hold_tolerance * v_max
+                    again = bool((excess > p.hold_tolerance * v_max).any())
                 if not again:
                     break
                 t_hold_solve = time.perf_counter()
@@ -1033,22 +1177,41 @@ class EnergyQP:
             t_solve += time.perf_counter() - t_hold  # the integration is not the solve
         if q_ddot is not None:
             active = self._active_names(active_rows, extra_names, lb_pos >= lb_vel,
-                                        ub_pos <= ub_vel)
+                                        ub_pos <= ub_vel, kin)
             tau = M @ q_ddot + b
         else:
             q_ddot, tau, active = self._brake(M, b, q_dot)
         t_end = time.perf_counter()
 
-        e_next = math.nan
-        if human is not None:
-            e_next = 0.0
-            if J_c is not None:
-                v_next = v_free + p.delta_t_s * float(J_c @ q_ddot)
-                e_next = 0.5 * m_eq_next * v_next * v_next
-        if m_axes is None or displacement is None:
-            e_pot = np.zeros(3)
-        else:
-            e_pot = potential_energy_j(m_axes, J @ q_ddot + jdot_qdot, displacement)
+        e_pot = np.zeros(3)
+        for m_axes, J_point, a_point in applications:
+            e_pot = np.maximum(e_pot, potential_energy_j(m_axes, J_point @ q_ddot + a_point,
+                                                         displacement))
+        e_now = e_next = e_limit = bound = m_eq = ratio = math.nan
+        pairs_out: EnergyPairs | None = None
+        if kin is not None:
+            v_next = kin.v_free + p.delta_t_s * (kin.J_c @ q_ddot)
+            e_next_all = np.where(np.isfinite(kin.m_eq_next),
+                                  0.5 * np.where(np.isfinite(kin.m_eq_next), kin.m_eq_next, 0.0)
+                                  * v_next**2, 0.0)
+            if kin.inv_m.size:
+                ratios = kin.e_now / kin.e_limit
+                i = int(np.argmax(ratios))
+                ratio = float(ratios[i])
+                e_now, e_next = float(kin.e_now[i]), float(e_next_all[i])
+                e_limit, bound, m_eq = (float(kin.e_limit[i]), float(e_bound[i]),
+                                        float(kin.m_eq[i]))
+            else:  # no pair (the sensed points on the segments' axes)
+                e_now = e_next = ratio = 0.0
+                e_limit = kinetic_energy_limit_j(human.distance_m, p) if human else math.nan
+            constrained = np.zeros(kin.inv_m.size, dtype=bool)
+            constrained[constrained_pairs] = True
+            pairs_out = EnergyPairs(
+                segment=tuple(kin.segment_names), point_index=kin.point_index,
+                point_c_m=kin.point_c, direction=kin.n, distance_m=kin.distance,
+                equivalent_mass_kg=kin.m_eq, kinetic_energy_j=kin.e_now,
+                kinetic_energy_next_j=e_next_all, kinetic_energy_limit_j=kin.e_limit,
+                kinetic_energy_bound_j=e_bound, constrained=constrained)
         return EnergyQPResult(
             tau_nm=tau,
             q_ddot_rad_s2=q_ddot,
@@ -1057,13 +1220,15 @@ class EnergyQP:
             kinetic_energy_j=e_now,
             kinetic_energy_next_j=e_next,
             kinetic_energy_limit_j=e_limit,
-            kinetic_energy_bound_j=e_bound,
+            kinetic_energy_bound_j=bound,
             equivalent_mass_kg=m_eq,
             potential_energy_j=e_pot,
             potential_energy_limit_j=e_p_limit,
             task_accel_m_s2=x_ddot_c,
             solve_time_s=t_end - t_solve,
             cycle_time_s=time.perf_counter() - t_start,
+            kinetic_energy_limit_ratio=ratio,
+            pairs=pairs_out,
         )
 
     # -- internals ------------------------------------------------------------------------
@@ -1099,6 +1264,8 @@ class EnergyQP:
             jdot_qdot_e = np.array(acc.linear)
         # The energy frame's pose, Jacobian and bias acceleration, for _energy_point.
         self._energy_terms = (placement, J6, acc)
+        if self.capsules is not None:
+            self._joint_terms = self._segment_joint_terms()
         M = np.array(pin.crba(m, d, q))  # crba fills the upper triangle
         M[self._lower] = M.T[self._lower]
         pin.cholesky.decompose(m, d)
@@ -1154,21 +1321,14 @@ class EnergyQP:
         shifted = pin.nonLinearEffects(m, d, self._advance(q, q_dot, dt), q_dot)
         return np.asarray(shifted) - self._b_rigid
 
-    def _hold(
-        self, q: FloatArray, q_dot: FloatArray, tau: FloatArray, n: FloatArray,
-        point: FloatArray | None,
-    ) -> tuple[float, float]:
-        """v_C toward n and 1 / m_eq (J_C M^-1 J_C^T) at the end of the step under the held
-        torque tau: ``hold_steps`` midpoint steps of the model's forward dynamics (ABA) with
-        its viscous damping and, if ``hold_coulomb_friction``, its Coulomb friction, then
-        the body point C (None: the energy frame's origin) and n of step k at the state
-        reached. After :meth:`_terms` and :meth:`_energy_point` at (q, q_dot); on the
-        second Pinocchio Data."""
+    def _integrate_hold(
+        self, q: FloatArray, q_dot: FloatArray, tau: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """q_{k+1}, q_dot_{k+1} under the held torque tau: ``hold_steps`` midpoint steps of
+        the model's forward dynamics (ABA) with its viscous damping and, if
+        ``hold_coulomb_friction``, its Coulomb friction; on the second Pinocchio Data."""
         p = self.params
         m, d = self._pin_model, self._drift_data
-        placement = self._energy_terms[0]
-        local = (None if point is None
-                 else placement.rotation.T @ (point - placement.translation))
         steps = p.hold_steps
         h = p.delta_t_s / steps
         q_i, v_i = q, q_dot
@@ -1179,6 +1339,21 @@ class EnergyQP:
             a_2 = pin.aba(m, d, q_mid, v_mid, tau - self._passive_torques(v_mid))
             q_i = self._advance(q_i, v_mid, h)
             v_i = v_i + h * a_2
+        return q_i, v_i
+
+    def _hold(
+        self, q: FloatArray, q_dot: FloatArray, tau: FloatArray, n: FloatArray,
+        point: FloatArray | None,
+    ) -> tuple[float, float]:
+        """v_C toward n and 1 / m_eq (J_C M^-1 J_C^T) at the end of the step under the held
+        torque tau (:meth:`_integrate_hold`), of the body point C (None: the energy frame's
+        origin) and n of step k at the state reached. After :meth:`_terms` and
+        :meth:`_energy_point` at (q, q_dot); on the second Pinocchio Data."""
+        m, d = self._pin_model, self._drift_data
+        placement = self._energy_terms[0]
+        local = (None if point is None
+                 else placement.rotation.T @ (point - placement.translation))
+        q_i, v_i = self._integrate_hold(q, q_dot, tau)
         pin.computeJointJacobians(m, d, q_i)  # and the joint placements at q_i
         placement = pin.updateFramePlacement(m, d, self._energy_fid)
         J6 = pin.getFrameJacobian(m, d, self._energy_fid, _LWA)
@@ -1190,6 +1365,182 @@ class EnergyQP:
         x = np.triu(Minv) @ J_c
         inv_m = 2.0 * float(J_c @ x) - float((Minv.diagonal() * J_c) @ J_c)
         return float(J_c @ v_i), inv_m
+
+    def _hold_pairs(
+        self, q: FloatArray, q_dot: FloatArray, tau: FloatArray, kin: _Kinetic,
+        pairs: NDArray[np.intp],
+    ) -> tuple[FloatArray, FloatArray]:
+        """v_C toward n and 1 / m_eq at the end of the held step for the given pairs: the
+        same body points C and directions n of step k, at the state the model's
+        integration reaches (:meth:`_integrate_hold`)."""
+        if not kin.per_segment:
+            v, inv_m = self._hold(q, q_dot, tau, kin.n[0], kin.hold_point)
+            return np.array([v]), np.array([inv_m])
+        m, d = self._pin_model, self._drift_data
+        q_i, v_i = self._integrate_hold(q, q_dot, tau)
+        pin.computeJointJacobians(m, d, q_i)  # and the joint placements at q_i
+        joints = kin.joint[pairs]
+        used = np.unique(joints)
+        J6 = np.zeros((len(self._segment_joint_ids), 6, self.n_joints))
+        rotation = np.zeros((len(self._segment_joint_ids), 3, 3))
+        for k in used.tolist():
+            jid = self._segment_joint_ids[k]
+            J6[k] = pin.getJointJacobian(m, d, jid, _LWA)
+            rotation[k] = d.oMi[jid].rotation
+        n = kin.n[pairs]
+        r = np.einsum("pij,pj->pi", rotation[joints], kin.r_local[pairs])  # R r_local
+        # n^T (J_v - [r]x J_w) = n^T J_v - (n x r)^T J_w
+        J_c = (np.einsum("pi,pij->pj", n, J6[joints, :3])
+               - np.einsum("pi,pij->pj", _cross_rows(n, r), J6[joints, 3:]))
+        Minv = np.asarray(pin.computeMinverse(m, d, q_i))  # upper triangle only
+        Minv = np.triu(Minv) + np.triu(Minv, 1).T
+        inv_m = np.einsum("ij,jk,ik->i", J_c, Minv, J_c)
+        return J_c @ v_i, inv_m
+
+    def _segment_joint_terms(self) -> tuple[FloatArray, ...]:
+        """Per joint carrying a capsule (``RobotCapsules.joint_ids``), after :meth:`_terms`'
+        forward pass: origin (world, m), rotation, the linear and angular Jacobian rows
+        (world axes) and the classical linear and angular bias acceleration J_dot q_dot of
+        the origin."""
+        m, d = self._pin_model, self._pin_data
+        count = len(self._segment_joint_ids)
+        origin = np.empty((count, 3))
+        rotation = np.empty((count, 3, 3))
+        J6 = np.empty((count, 6, self.n_joints))
+        acc = np.empty((count, 6))
+        for k, jid in enumerate(self._segment_joint_ids):
+            oMi = d.oMi[jid]
+            origin[k] = oMi.translation
+            rotation[k] = oMi.rotation
+            J6[k] = pin.getJointJacobian(m, d, jid, _LWA)
+            a = pin.getClassicalAcceleration(m, d, jid, _LWA)
+            acc[k, :3] = a.linear
+            acc[k, 3:] = a.angular
+        return origin, rotation, J6[:, :3], J6[:, 3:], acc[:, :3], acc[:, 3:]
+
+    def _kinetic_pairs(
+        self, human: HumanSensing, q: FloatArray, q_dot: FloatArray, Minv: FloatArray,
+        J_e: FloatArray, jdot_qdot_e: FloatArray,
+    ) -> _Kinetic:
+        """The pairs of eq. (7) at this state (after :meth:`_terms`): the end effector's
+        one pair (``segments="end_effector"``, or no sensed point), else every segment
+        with every point sensed for it (module docstring, "Per segment")."""
+        p = self.params
+        points = human.human_points()
+        if self.capsules is None or points is None:
+            direction, J_e, jdot_qdot_e, point_c, d_now = self._energy_point(
+                human, q_dot, J_e, jdot_qdot_e)
+            distance = human.distance_m
+            if p.distance_from_point and math.isfinite(d_now):
+                distance = min(distance, d_now)
+            J_c = (direction @ J_e).reshape(1, -1)
+            kin = _Kinetic(per_segment=False, segment_names=[SEGMENTS_END_EFFECTOR])
+            kin.point_index = np.array([-1 if point_c is None else 0], dtype=np.intp)
+            kin.point_c = (self._energy_terms[0].translation if point_c is None
+                           else point_c).reshape(1, 3).copy()
+            kin.hold_point = point_c
+            kin.n = direction.reshape(1, 3)
+            kin.distance = np.array([distance])
+            kin.J_c = J_c
+            kin.n_accel = np.array([float(direction @ jdot_qdot_e)])
+            kin.v_now = J_c @ q_dot
+            kin.inv_m = np.array([float(J_c[0] @ Minv @ J_c[0])])
+            kin.e_limit = np.array([kinetic_energy_limit_j(distance, p)])
+            return kin
+        caps = self.capsules
+        if human.point_segments is None:
+            selection = None
+        else:
+            capsule_idx, point_idx = [], []
+            for j, name in enumerate(human.point_segments):
+                if name not in caps.available_segments:
+                    raise ValueError(f"human.point_segments: {name!r} is no moving robot "
+                                     f"body with a collision geom; valid choices: "
+                                     f"{list(caps.available_segments)}")
+                if name in caps.segments:  # a segment the controller constrains
+                    found = np.flatnonzero(caps.segment_of_capsule
+                                           == caps.segments.index(name))
+                    capsule_idx.extend(found.tolist())
+                    point_idx.extend([j] * found.size)
+            selection = (np.array(capsule_idx, dtype=np.intp),
+                         np.array(point_idx, dtype=np.intp))
+        starts, ends = caps.axes_world(self._pin_data)
+        near = caps.nearest(starts, ends, points, selection)
+        origin, rotation, J_v, J_w, a_lin, a_ang = self._joint_terms
+        joint = caps.joint_of_capsule[near.capsule]
+        n = near.direction
+        r = near.point_c_m - origin[joint]
+        n_cross_r = _cross_rows(n, r)
+        J_c = (np.einsum("pi,pij->pj", n, J_v[joint])
+               - np.einsum("pi,pij->pj", n_cross_r, J_w[joint]))
+        w = np.einsum("jik,k->ji", J_w, q_dot)[joint]
+        # n . a_C, a_C = a_o + alpha x r + w x (w x r); n . (alpha x r) = -alpha . (n x r).
+        n_accel = (np.einsum("pi,pi->p", n, a_lin[joint])
+                   - np.einsum("pi,pi->p", a_ang[joint], n_cross_r)
+                   + np.einsum("pi,pi->p", w, r) * np.einsum("pi,pi->p", n, w)
+                   - np.einsum("pi,pi->p", w, w) * np.einsum("pi,pi->p", n, r))
+        kin = _Kinetic(per_segment=True,
+                       segment_names=[caps.capsules[k].segment for k in near.capsule.tolist()])
+        kin.point_index = near.point
+        kin.point_c = near.point_c_m
+        kin.n = n
+        kin.distance = near.distance_m
+        kin.J_c = J_c
+        kin.n_accel = n_accel
+        kin.v_now = J_c @ q_dot
+        kin.inv_m = np.einsum("ij,jk,ik->i", J_c, Minv, J_c)
+        kin.e_limit = _limit_j(near.distance_m, p)
+        kin.joint = joint
+        kin.r = r
+        kin.r_local = np.einsum("pji,pj->pi", rotation[joint], r)  # R^T r
+        return kin
+
+    def _contact_pairs(self, kin: _Kinetic) -> list[tuple[int, str]]:
+        """Per segment within ``contact_distance_m`` of a sensed point, its nearest pair
+        and the label of its rows of (16)."""
+        close = np.flatnonzero(kin.distance < self.params.contact_distance_m)
+        best: dict[str, int] = {}
+        for i in close.tolist():
+            name = kin.segment_names[i]
+            if name not in best or kin.distance[i] < kin.distance[best[name]]:
+                best[name] = i
+        return [(i, f"[{name}]") for name, i in best.items()]
+
+    def _point_terms(self, kin: _Kinetic, i: int, q_dot: FloatArray
+                     ) -> tuple[FloatArray, FloatArray]:
+        """J_C (3 x n) and J_dot_C q_dot (world) of the body point C of pair i."""
+        _, _, J_v, J_w, a_lin, a_ang = self._joint_terms
+        j = int(kin.joint[i])
+        r = kin.r[i]
+        r_cross = _skew(r)
+        w = J_w[j] @ q_dot
+        J_point = J_v[j] - r_cross @ J_w[j]
+        a_point = a_lin[j] - r_cross @ a_ang[j] + float(w @ r) * w - float(w @ w) * r
+        return J_point, a_point
+
+    @staticmethod
+    def _axis_masses(J: FloatArray, Minv: FloatArray) -> FloatArray:
+        """m_eq^alpha = 1 / (e_alpha^T J M^-1 J^T e_alpha) per world axis (0: immovable)."""
+        diag = ((J @ Minv) * J).sum(axis=1)
+        return np.where(diag > 1e-12, 1.0 / np.maximum(diag, 1e-12), 0.0)
+
+    def _potential_rows(
+        self, application: tuple[FloatArray, FloatArray, FloatArray], displacement: FloatArray,
+        label: str, G: list[FloatArray], h: list[FloatArray],
+        names: list[str | tuple[str, int]],
+    ) -> None:
+        """The rows of (16) of one contact point: m_axes, its J and J_dot q_dot."""
+        m_axes, J_point, a_point = application
+        limit = self.params.potential_energy_limit_j
+        for k in range(3 if self.params.energy_constraints else 0):
+            coef = m_axes[k] * displacement[k]
+            norm = abs(coef) * math.sqrt(float(J_point[k] @ J_point[k]))
+            if abs(displacement[k]) < 1e-9 or norm < 1e-12:
+                continue
+            # coef (J_k q_ddot + (J_dot q_dot)_k) <= E_p_limit, as a unit row.
+            G.append(((coef / norm) * J_point[k]).reshape(1, -1))
+            h.append(np.array([(limit - coef * a_point[k]) / norm]))
+            names.append(f"potential_energy_{_AXES[k]}{label}")
 
     def _passive_torques(self, q_dot: FloatArray) -> FloatArray:
         """Viscous damping and (``hold_coulomb_friction``) smoothed Coulomb friction torques
@@ -1235,10 +1586,11 @@ class EnergyQP:
         return STATUS_OPTIMAL, np.asarray(x, dtype=float), np.flatnonzero(excess >= -_ACTIVE_TOL)
 
     def _active_names(
-        self, rows: NDArray[np.intp], extra_names: list[str], lb_is_pos: NDArray[np.bool_],
-        ub_is_pos: NDArray[np.bool_],
+        self, rows: NDArray[np.intp], extra_names: list[str | tuple[str, int]],
+        lb_is_pos: NDArray[np.bool_], ub_is_pos: NDArray[np.bool_], kin: _Kinetic | None,
     ) -> tuple[str, ...]:
-        """Names of the active rows numbered as in :meth:`_solve_qp`."""
+        """Names of the active rows numbered as in :meth:`_solve_qp` (a (kind, pair) entry
+        of ``extra_names``: kind and the pair's label)."""
         n = self.n_joints
         n_g = 2 * n + len(extra_names)
         names: list[str] = []
@@ -1246,7 +1598,12 @@ class EnergyQP:
             if i < 2 * n:
                 names.append(self._torque_names[i])
             elif i < n_g:
-                names.append(extra_names[i - 2 * n])
+                extra = extra_names[i - 2 * n]
+                if isinstance(extra, tuple):
+                    assert kin is not None
+                    names.append(extra[0] + kin.label(extra[1]))
+                else:
+                    names.append(extra)
             elif i < n_g + n:
                 j = i - n_g
                 names.append(f"{'position' if lb_is_pos[j] else 'velocity'}_min[{j}]")
@@ -1334,6 +1691,40 @@ class EnergyQP:
 # -- helpers ------------------------------------------------------------------------------
 
 
+class _Kinetic:
+    """The pairs of eq. (7) of one solve, as arrays over the pairs (internal).
+
+    Filled by ``EnergyQP._kinetic_pairs`` (geometry, J_c, speeds, limits) and ``solve``
+    (masses, energies, the predicted speed v_free of v_{k+1} = v_free + delta_t J_c q_ddot).
+    """
+
+    def __init__(self, per_segment: bool, segment_names: list[str]) -> None:
+        self.per_segment = per_segment
+        self.segment_names = segment_names
+        empty = np.zeros(0)
+        self.point_index: NDArray[np.intp] = np.zeros(0, dtype=np.intp)
+        self.point_c = self.n = self.J_c = self.r = self.r_local = np.zeros((0, 3))
+        self.distance = self.n_accel = self.v_now = self.inv_m = self.e_limit = empty
+        self.m_eq = self.e_now = self.v_free = self.m_eq_next = empty
+        self.joint: NDArray[np.intp] = np.zeros(0, dtype=np.intp)
+        self.hold_point: FloatArray | None = None
+
+    def label(self, i: int) -> str:
+        """Suffix of pair i's constraint names ("" for the end effector's one pair)."""
+        if not self.per_segment:
+            return ""
+        return f"[{self.segment_names[i]}:{int(self.point_index[i])}]"
+
+
+def _limit_j(distance_m: FloatArray, params: EnergyQPParams) -> FloatArray:
+    """:func:`kinetic_energy_limit_j` over an array of distances."""
+    p = params
+    d = np.asarray(distance_m, dtype=float)
+    inside = np.minimum(p.e_c_safe_j + p.k_j_per_m * np.maximum(d - p.d_safe_m, 0.0),
+                        p.kinetic_energy_max_j)
+    return np.where(d > p.d_max_m, p.kinetic_energy_max_j, inside)
+
+
 def _inverse_3x3(A: FloatArray) -> FloatArray:
     """Inverse of a symmetric positive definite 3 x 3 matrix by cofactors (a few times
     faster than ``np.linalg`` at this size)."""
@@ -1344,6 +1735,15 @@ def _inverse_3x3(A: FloatArray) -> FloatArray:
         [[co_a, co_b, co_c], [co_b, a * i - c * c, b * c - a * f], [co_c, b * c - a * f,
                                                                      a * e - b * b]]
     ) / det
+
+
+def _cross_rows(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Row-wise cross products of two (k, 3) arrays (np.cross is slow on small arrays)."""
+    out = np.empty_like(a)
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
 
 
 def _skew(v: FloatArray) -> FloatArray:

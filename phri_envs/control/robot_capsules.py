@@ -1,0 +1,205 @@
+"""The robot's segments as capsules: the point C of the LWR4 energy paper's eq. (2) on each.
+
+Eq. (2) of the LWR4 energy paper defines the kinetic energy of "the robot segment i in the
+direction of obstacle j" at "the closest point C belonging to the robot segment i". To find
+C the controller needs the robot's own shape, not the simulator's: here it comes from the
+collision geoms of the robot-only MJCF file as Pinocchio's MJCF parser reads them
+(``pinocchio.buildGeomFromMJCF`` with ``GeometryType.COLLISION``, through the coal
+library), one capsule per geom, fixed in its parent joint's frame:
+
+- a capsule is taken as it is (axis along its local z, half-length and radius);
+- a sphere is a capsule of zero length;
+- a cylinder becomes the capsule of the same axis, half-length and radius, which contains
+  it: the distance from a point to the capsule is never larger than to the cylinder (by at
+  most the radius, beyond the flat ends), so a limit (9)-(10) taken at it errs on the safe
+  side.
+
+A segment is a robot body (``link1`` ... ``link7``, ``tool`` for the LWR4): the Pinocchio
+frame a geom hangs from. Bodies that do not move (on the universe joint, the base) carry no
+kinetic energy and are not segments. The LWR4's table (``lwr4.xml``; radii and lengths in
+``assets/kuka_lwr4/README.md``): links 1 to 5 capsules, link 6 a sphere, link 7 and the
+tool cylinders.
+
+For a human point P the nearest point of a capsule (axis a -> b, radius r) is
+C = A + min(r, |P - A|) n with A the point of the axis nearest P and n = (P - A) / |P - A|;
+the distance is |P - A| - r (negative inside), and n is the direction of eq. (2) from C
+toward P. A point on the axis itself has no direction and is skipped.
+
+Pure numpy and Pinocchio: no simulator.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from phri_envs.robots.model import RobotModel
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.intp]
+
+#: Gap from a capsule's axis (m) below which a point counts as on the axis: no direction.
+ON_AXIS_M = 1e-9
+
+
+@dataclass(frozen=True)
+class Capsule:
+    """One collision geom as a capsule in its parent joint's frame.
+
+    Attributes:
+        segment: the robot body it belongs to (Pinocchio frame name).
+        geom: the MJCF geom name.
+        joint_id: its parent joint (Pinocchio index, > 0).
+        start_local_m, end_local_m: the axis' ends in the joint frame (m); equal for a
+            sphere.
+        radius_m: the radius (m).
+    """
+
+    segment: str
+    geom: str
+    joint_id: int
+    start_local_m: FloatArray
+    end_local_m: FloatArray
+    radius_m: float
+
+
+@dataclass(frozen=True, eq=False)
+class NearestOnCapsules:
+    """Nearest points of capsules to human points, one row per (capsule, point) pair.
+
+    Attributes:
+        capsule: index of the capsule of each pair (into :attr:`RobotCapsules.capsules`).
+        point: index of the human point of each pair.
+        point_c_m: C, the capsule's surface point nearest the human point (world, m).
+        direction: n, unit vector from the capsule toward the point (world).
+        distance_m: |P - C| outside, negative inside the capsule (m).
+    """
+
+    capsule: IntArray
+    point: IntArray
+    point_c_m: FloatArray
+    direction: FloatArray
+    distance_m: FloatArray
+
+
+class RobotCapsules:
+    """The robot's moving collision geoms as capsules (module docstring).
+
+    Args:
+        robot_model: the robot's Pinocchio model; its MJCF file's collision geoms are read.
+        segments: the bodies to keep (names); None: every moving body with a collision
+            geom.
+
+    Raises:
+        ValueError: ``segments`` empty, or naming a body that is not a moving robot body
+            with a collision geom (the message lists the valid names); a collision geom of
+            a shape other than capsule, sphere or cylinder on a kept body.
+    """
+
+    def __init__(self, robot_model: RobotModel, segments: Sequence[str] | None = None) -> None:
+        model = robot_model.model
+        geometry = pin.buildGeomFromMJCF(model, str(robot_model.mjcf_path),
+                                         pin.GeometryType.COLLISION)
+        available: list[str] = []
+        found: list[pin.GeometryObject] = []
+        for obj in geometry.geometryObjects:
+            if obj.parentJoint == 0:  # welded to the world: never moves
+                continue
+            name = model.frames[obj.parentFrame].name
+            if name not in available:
+                available.append(name)
+            found.append(obj)
+        if segments is not None:
+            wanted = tuple(segments)
+            unknown = [s for s in wanted if s not in available]
+            if not wanted or unknown:
+                raise ValueError(f"segments: {list(unknown) if wanted else 'empty'} names no "
+                                 f"moving robot body with a collision geom; valid choices: "
+                                 f"{available}")
+        else:
+            wanted = tuple(available)
+        capsules: list[Capsule] = []
+        for obj in found:
+            segment = model.frames[obj.parentFrame].name
+            if segment not in wanted:
+                continue
+            shape = obj.geometry
+            kind = type(shape).__name__
+            if kind in ("Capsule", "Cylinder"):
+                half = float(shape.halfLength)
+            elif kind == "Sphere":
+                half = 0.0
+            else:
+                raise ValueError(f"segments: geom {obj.name!r} of {segment!r} is a {kind}; "
+                                 "supported shapes: capsule, sphere, cylinder")
+            placement = obj.placement  # in the parent joint's frame
+            axis = np.asarray(placement.rotation)[:, 2]
+            centre = np.asarray(placement.translation)
+            capsules.append(Capsule(segment, obj.name, int(obj.parentJoint),
+                                    centre - half * axis, centre + half * axis,
+                                    float(shape.radius)))
+        #: Every moving robot body with a collision geom, and those kept.
+        self.available_segments: tuple[str, ...] = tuple(available)
+        self.segments: tuple[str, ...] = tuple(s for s in available if s in wanted)
+        self.capsules: tuple[Capsule, ...] = tuple(capsules)
+        self.segment_of_capsule: IntArray = np.array(
+            [self.segments.index(c.segment) for c in capsules], dtype=np.intp)
+        self.joint_ids: tuple[int, ...] = tuple(sorted({c.joint_id for c in capsules}))
+        #: Per capsule, its joint's index in :attr:`joint_ids`.
+        self.joint_of_capsule: IntArray = np.array(
+            [self.joint_ids.index(c.joint_id) for c in capsules], dtype=np.intp)
+        self._start = np.array([c.start_local_m for c in capsules])
+        self._end = np.array([c.end_local_m for c in capsules])
+        self.radius_m: FloatArray = np.array([c.radius_m for c in capsules])
+
+    def axes_world(self, data: pin.Data) -> tuple[FloatArray, FloatArray]:
+        """Each capsule's axis ends a, b in the world (m), from ``data.oMi`` (after a
+        forward kinematics pass)."""
+        starts = np.empty((len(self.capsules), 3))
+        ends = np.empty_like(starts)
+        for k, capsule in enumerate(self.capsules):
+            oMi = data.oMi[capsule.joint_id]
+            rotation, origin = oMi.rotation, oMi.translation
+            starts[k] = origin + rotation @ self._start[k]
+            ends[k] = origin + rotation @ self._end[k]
+        return starts, ends
+
+    def nearest(
+        self, starts: FloatArray, ends: FloatArray, points_m: FloatArray,
+        pairs: tuple[IntArray, IntArray] | None = None,
+    ) -> NearestOnCapsules:
+        """C, n and the distance for (capsule, point) pairs (module docstring).
+
+        Args:
+            starts, ends: the axes from :meth:`axes_world`.
+            points_m: (k, 3) human points (world, m).
+            pairs: (capsule indices, point indices) to evaluate; None: every capsule with
+                every point. Pairs whose point lies on the axis are dropped.
+        """
+        points = np.asarray(points_m, dtype=float).reshape(-1, 3)
+        if pairs is None:
+            capsule, point = (a.ravel() for a in np.meshgrid(
+                np.arange(len(self.capsules)), np.arange(points.shape[0]), indexing="ij"))
+        else:
+            capsule, point = (np.asarray(a, dtype=np.intp) for a in pairs)
+        a = starts[capsule]
+        axis = ends[capsule] - a
+        p = points[point]
+        length2 = np.einsum("ij,ij->i", axis, axis)
+        along = np.einsum("ij,ij->i", p - a, axis)
+        s = np.clip(np.divide(along, length2, out=np.zeros_like(along), where=length2 > 0.0),
+                    0.0, 1.0)
+        on_axis = a + s[:, None] * axis
+        offset = p - on_axis
+        gap = np.sqrt(np.einsum("ij,ij->i", offset, offset))
+        keep = gap >= ON_AXIS_M
+        capsule, point, on_axis, offset, gap = (x[keep] for x in
+                                                (capsule, point, on_axis, offset, gap))
+        n = offset / gap[:, None]
+        radius = self.radius_m[capsule]
+        point_c = on_axis + np.minimum(radius, gap)[:, None] * n
+        return NearestOnCapsules(capsule, point, point_c, n, gap - radius)
