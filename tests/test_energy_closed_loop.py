@@ -45,6 +45,7 @@ import numpy as np
 import pytest
 
 import phri_envs  # noqa: F401
+from phri_envs.control.energy_qp import EnergyQPParams
 from phri_envs.control.paper_policies import paper_policy
 from phri_envs.robots.model import RobotModel
 from phri_envs.shields import EnergyShield
@@ -55,30 +56,24 @@ PIN = RobotModel.for_robot("lwr4")
 TOLERANCE = 0.05
 
 
-def energy_checks(scenario: object, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """Per checked step: E_c of C toward n at k+1 (the simulator's state) and the bound."""
+def energy_checks(scenario: object, seed: int = 0, segments: str = "all"
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Per checked (step, pair): E_c of C toward n at k+1 (the simulator's state) and the
+    bound the QP imposed on it, for every pair with rows in the QP."""
     env = EnergyShield(gym.make("phri_envs/LWR4Energy-v0", scenario=scenario,
-                                distance_sensing="oracle"))
+                                distance_sensing="oracle"),
+                       params=EnergyQPParams(segments=segments))
     policy = paper_policy(env)
     world = env.unwrapped.world
     qp = env.qp
-    used: dict[str, np.ndarray] = {}
-    original_point, original_solve = qp._energy_point, qp.solve
+    original_solve = qp.solve
     results: list = []
 
-    def record_point(human, q_dot, J_e, jdot_qdot_e):  # type: ignore[no-untyped-def]
-        out = original_point(human, q_dot, J_e, jdot_qdot_e)
-        p_flange, R_flange = PIN.frame_pose(world.q_rad, "flange")
-        point = p_flange if out[3] is None else out[3]
-        used["n"], used["local"] = out[0], R_flange.T @ (point - p_flange)  # flange frame
-        return out
-
     def record_solve(*args, **kwargs):  # type: ignore[no-untyped-def]
-        used.clear()
-        results.append(original_solve(*args, **kwargs))
-        return results[-1]
+        results.append((original_solve(*args, **kwargs), world.q_rad.copy()))
+        return results[-1][0]
 
-    qp._energy_point, qp.solve = record_point, record_solve  # type: ignore[method-assign]
+    qp.solve = record_solve  # type: ignore[method-assign]
     # A robot joint at its end stop (MuJoCo's joint-limit constraint acting during the
     # step) is pushed like a contact: recorded at every physics step.
     robot_joints = {world.model.joint(name).id for name in world.joint_names}
@@ -100,24 +95,37 @@ def energy_checks(scenario: object, seed: int = 0) -> tuple[np.ndarray, np.ndarr
     while True:
         end_stop[0] = False
         obs, _, terminated, truncated, info = env.step(policy(obs))
-        r = results[-1]
-        if ("n" in used and r.status == "optimal" and np.isfinite(r.kinetic_energy_bound_j)
-                and info["contact_force_n"] == 0.0 and not end_stop[0]):
+        r, q_k = results[-1]
+        pairs = r.pairs
+        if (pairs is not None and r.status == "optimal" and info["contact_force_n"] == 0.0
+                and not end_stop[0]):
             q, q_dot = world.q_rad, world.q_dot_rad_s
-            _, R_flange = PIN.frame_pose(q, "flange")
-            J6 = PIN.frame_jacobian(q, "flange")
-            r_point = R_flange @ used["local"]
-            J_c = used["n"] @ (J6[:3] + np.cross(J6[3:].T, r_point).T)
-            m_eq = 1.0 / float(J_c @ np.linalg.solve(PIN.mass_matrix(q), J_c))
-            v = float(J_c @ q_dot)
-            energies.append(0.5 * m_eq * v * v)
-            bounds.append(r.kinetic_energy_bound_j)
+            M = PIN.mass_matrix(q)
+            frames: dict[str, tuple] = {}
+            for k in np.flatnonzero(pairs.constrained).tolist():
+                if not np.isfinite(pairs.kinetic_energy_bound_j[k]):
+                    continue
+                segment = pairs.segment[k]
+                frame = "flange" if segment == "end_effector" else segment
+                if frame not in frames:  # the segment's frame at k and at k+1
+                    frames[frame] = (*PIN.frame_pose(q_k, frame), *PIN.frame_pose(q, frame),
+                                     PIN.frame_jacobian(q, frame))
+                p_k, R_k, _, R, J6 = frames[frame]
+                r_point = R @ (R_k.T @ (pairs.point_c_m[k] - p_k))  # the same body point
+                J_c = pairs.direction[k] @ (J6[:3] + np.cross(J6[3:].T, r_point).T)
+                inv_m = float(J_c @ np.linalg.solve(M, J_c))
+                if inv_m <= 1e-12:
+                    continue
+                v = float(J_c @ q_dot)
+                energies.append(0.5 * v * v / inv_m)
+                bounds.append(pairs.kinetic_energy_bound_j[k])
         if terminated or truncated:
             return np.array(energies), np.array(bounds)
 
 
-def check(scenario: object, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    energies, bounds = energy_checks(scenario, seed)
+def check(scenario: object, seed: int = 0, segments: str = "all"
+          ) -> tuple[np.ndarray, np.ndarray]:
+    energies, bounds = energy_checks(scenario, seed, segments)
     ratio = energies / bounds
     binding = ratio[ratio > 0.5]  # where the bound binds; far below it any controller passes
     assert binding.size > 40
@@ -128,8 +136,11 @@ def check(scenario: object, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     return energies, bounds
 
 
-def test_the_kinetic_energy_bound_holds_at_every_step_of_the_paper_scenario() -> None:
-    energies, bounds = check("paper")
+@pytest.mark.parametrize("segments", ["all", "end_effector"])
+def test_the_kinetic_energy_bound_holds_at_every_step_of_the_paper_scenario(
+        segments: str) -> None:
+    """Per segment (default) and the paper's end effector alone."""
+    energies, bounds = check("paper", segments=segments)
     assert (energies / bounds).max() <= 1.0 + TOLERANCE, (energies / bounds).max()
     near = bounds <= 0.0201  # at E_c_safe: within d_safe of the person
     assert near.sum() > 100 and energies[near].max() > 0.9 * 0.02  # it did bind there

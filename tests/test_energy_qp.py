@@ -275,15 +275,14 @@ def point_kinematics(q: np.ndarray, q_dot: np.ndarray, segment: str, point: np.n
 def test_the_segments_point_c_and_distance_match_mujoco_geometry() -> None:
     """C, n and d of every pair against MuJoCo's collision geoms at the same q
     (``metrics.distance.points_to_geoms_distance_m``, the analytic point-to-geom distance):
-    equal for capsules and spheres; a cylinder's capsule is never farther than the cylinder
-    (by at most its radius)."""
+    capsules, the sphere and the cylinders (link 7, the tool: flat ends), inside too."""
     from phri_envs.metrics.distance import points_to_geoms_distance_m
 
     model = mujoco.MjModel.from_xml_path(str(LWR4_XML))
     data = mujoco.MjData(model)
     qp = controller(energy_constraints=False)
     rng = np.random.default_rng(21)
-    checked = {"exact": 0, "cylinder": 0}
+    checked = {"other": 0, "cylinder": 0}
     for _ in range(20):
         q = rng.uniform(0.9 * qp.q_min_rad, 0.9 * qp.q_max_rad)
         data.qpos[:] = q
@@ -304,13 +303,10 @@ def test_the_segments_point_c_and_distance_match_mujoco_geometry() -> None:
                                            point - pairs.point_c_m[k], atol=1e-12)
             else:  # inside the capsule: C is the point itself
                 np.testing.assert_allclose(pairs.point_c_m[k], point, atol=1e-12)
-            if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_CYLINDER:
-                assert true - model.geom_size[g][0] - 1e-12 <= pairs.distance_m[k] <= true + 1e-12
-                checked["cylinder"] += 1
-            else:
-                assert pairs.distance_m[k] == pytest.approx(true, abs=1e-9)
-                checked["exact"] += 1
-    assert checked["exact"] > 500 and checked["cylinder"] > 150
+            assert pairs.distance_m[k] == pytest.approx(true, abs=1e-9)
+            cylinder = model.geom_type[g] == mujoco.mjtGeom.mjGEOM_CYLINDER
+            checked["cylinder" if cylinder else "other"] += 1
+    assert checked["other"] > 500 and checked["cylinder"] > 150
 
 
 def test_the_bound_of_eq_15_holds_for_every_segment_and_point() -> None:
@@ -420,7 +416,7 @@ def test_a_switch_of_nearest_point_is_already_constrained() -> None:
     torso) only, so the energy toward the hand, the nearest point a few steps later, stays
     far above its limit; per segment, toward both points, it is bounded at once."""
     q = np.array(LWR4_HOME_Q_RAD)
-    tip, rot = PIN.frame_pose(q, "tool_tip")
+    tip, _ = PIN.frame_pose(q, "tool_tip")
     J = PIN.frame_jacobian(q, "tool_tip")[:3]
     motion = np.array([0.0, 1.0, 0.0])
     q_dot = np.linalg.pinv(J) @ (0.5 * motion)

@@ -26,6 +26,80 @@ from phri_envs.sim.world import World
 from tests.test_metrics_support import HAND, HAND_MASS_KG, aim_hand, hold_robot
 
 
+def test_the_ground_truth_over_segments_and_nearby_points_matches_an_independent_one() -> None:
+    """``kinetic_energy_j`` and ``kinetic_energy_limit_ratio`` (info) from
+    ``nearby_pairs`` and ``pair_kinetic_energies`` against a brute-force computation: every
+    robot-human geom pair through ``mj_geomDistance``, of each robot geom its 4 nearest
+    human geoms within 1 m and its nearest, eq. (7) from Pinocchio's M(q) and segment Jacobians with the joint
+    velocities, the limit (9)-(10) at each pair's distance. On the "paper" scenario's
+    approach and contact under EnergyShield (states copied and ``mj_forward``-ed, so that
+    the velocity is ``qvel``'s)."""
+    import gymnasium as gym
+
+    import phri_envs  # noqa: F401
+    from phri_envs.control.energy_qp import kinetic_energy_limit_j
+    from phri_envs.control.paper_policies import paper_policy
+    from phri_envs.metrics.energy import pair_kinetic_energies
+    from phri_envs.shields import EnergyShield
+
+    env = EnergyShield(gym.make("phri_envs/LWR4Energy-v0", scenario="paper",
+                                distance_sensing="oracle"))
+    base = env.unwrapped
+    model, world, metrics = base.model, base.world, base.metrics
+    pin_model = RobotModel.for_robot("lwr4")
+    copy = mujoco.MjData(model)
+    policy = paper_policy(env)
+    obs, _ = env.reset(seed=0)
+    robot_geoms = metrics.monitor.robot_geom_ids
+    human_geoms = metrics.monitor.human_geom_ids
+    fromto = np.zeros(6)
+    compared = near = 0
+    for step in range(420):
+        obs, *_ = env.step(policy(obs))
+        if step % 6:
+            continue
+        copy.qpos[:], copy.qvel[:] = base.data.qpos, base.data.qvel
+        copy.mocap_pos[:], copy.mocap_quat[:] = base.data.mocap_pos, base.data.mocap_quat
+        mujoco.mj_forward(model, copy)
+        pairs = metrics.nearest.nearby_pairs(model, copy, 1.0, 4)
+        ours = pair_kinetic_energies(model, copy, pairs)
+        q, q_dot = copy.qpos[world.qpos_adr], copy.qvel[world.dof_adr]
+        M = pin_model.mass_matrix(q)
+        energies, ratios = [], []
+        for g in robot_geoms:
+            found = []
+            for h in human_geoms:
+                dist = mujoco.mj_geomDistance(model, copy, g, h, 10.0, fromto)
+                found.append((float(dist), fromto.copy()))
+            found.sort(key=lambda f: f[0])  # the 4 nearest within 1 m, and the nearest
+            kept = [f for k, f in enumerate(found[:4]) if k == 0 or f[0] < 1.0]
+            body = model.body(int(model.geom_bodyid[g])).name
+            if body == "base":
+                energies += [0.0] * len(kept)
+                ratios += [0.0] * len(kept)
+                continue
+            origin, _ = pin_model.frame_pose(q, body)
+            J6 = pin_model.frame_jacobian(q, body)
+            for dist, ft in kept:
+                delta = ft[3:] - ft[:3]
+                n = (1.0 if dist >= 0 else -1.0) * delta / np.linalg.norm(delta)
+                J_point = J6[:3] + np.cross(J6[3:].T, ft[:3] - origin).T
+                j_c = n @ J_point
+                inv_m = float(j_c @ np.linalg.solve(M, j_c))
+                # C cannot move along n (link 1 toward a point straight above it): 0 J.
+                energy = (0.0 if inv_m <= 1e-12
+                          else 0.5 / inv_m * max(float(j_c @ q_dot), 0.0) ** 2)
+                energies.append(energy)
+                ratios.append(energy / kinetic_energy_limit_j(dist))
+        assert len(pairs) == len(energies)
+        assert ours.max_energy_j() == pytest.approx(max(energies), rel=1e-7, abs=1e-12)
+        assert ours.max_ratio() == pytest.approx(max(ratios), rel=1e-7, abs=1e-12)
+        compared += 1
+        near += len(pairs) > len(robot_geoms)
+    env.close()
+    assert compared == 70 and near > 20  # people within 1 m of the arm on many steps
+
+
 @pytest.mark.parametrize("robot", ["kr5", "lwr4"])
 def test_eq7_matches_pinocchio(robot: str) -> None:
     """1/m_eq = J_C M^-1 J_C^T and v = J_C q_dot at the tool tip, 20 random states."""

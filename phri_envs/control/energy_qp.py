@@ -61,9 +61,11 @@ Kinetic energy (15)
     This first-order prediction is what the QP's first solve uses; by default it is then
     replaced by the held step's (below).
     The limit itself is taken at the distance the end effector can reach within the step,
-    d - delta_t v_max(d), rather than at d_k (``limit_at_next_distance``): approaching,
-    E_c_limit falls by K v delta_t per step, and the energy at k+1 is judged against the
-    limit at the distance of k+1. When J_C M^-1 J_C^T vanishes (the end effector cannot
+    d - delta_t (v_max(d) + v_h), rather than at d_k (``limit_at_next_distance``):
+    approaching, E_c_limit falls by K v delta_t per step, and the energy at k+1 is judged
+    against the limit at the distance of k+1; v_h, ``human_approach_speed_m_s`` (ISO
+    13855's 2 m/s hand speed), is the person's share, which the paper's static obstacle
+    lacks. When J_C M^-1 J_C^T vanishes (the end effector cannot
     move along n at all), v = 0 identically and the rows are dropped. The rows of (15) and
     (16) are scaled to unit norm: ProxQP otherwise declared feasible problems infeasible.
 
@@ -228,6 +230,7 @@ Only numpy, qpsolvers (scipy for its sparse backends) and Pinocchio on the robot
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 import warnings
@@ -244,7 +247,7 @@ import qpsolvers
 import scipy.sparse as spa
 from numpy.typing import ArrayLike, NDArray
 
-from phri_envs.control.robot_capsules import RobotCapsules
+from phri_envs.control.robot_capsules import NearestOnCapsules, RobotCapsules
 from phri_envs.robots.model import RobotModel
 
 FloatArray = NDArray[np.float64]
@@ -333,11 +336,20 @@ class EnergyQPParams:
             torques change), to first order: the mean acceleration over the step is
             q_ddot - M^-1 (b(q + q_dot delta_t, q_dot) - b(q, q_dot)) / 2 (module
             docstring). False: the printed constant-acceleration prediction.
-        limit_at_next_distance: evaluate E_c_limit of (15) at d - delta_t v_max(d), the
-            nearest the end effector can come during the step, instead of at d_k: the
-            energy reached at k+1 then meets the limit at the distance where it is reached.
-            False: the printed f(d_k), which lets the energy at k+1 exceed the limit there
-            by K v delta_t (3.5 % at d_safe in closed loop without friction).
+        limit_at_next_distance: evaluate E_c_limit of (15) at d - delta_t (v_max(d) +
+            ``human_approach_speed_m_s``), the nearest the robot point and the person can
+            come during the step, instead of at d_k: the energy reached at k+1 then meets
+            the limit at the distance where it is reached. False: the printed f(d_k), which
+            lets the energy at k+1 exceed the limit there by K v delta_t (3.5 % at d_safe in
+            closed loop without friction).
+        human_approach_speed_m_s: the speed (m/s) at which a person's point may close in
+            on the robot during the step, in ``limit_at_next_distance``: 2.0 m/s, the ISO
+            13855 approach speed of a hand or arm (ISO 13855:2010, "Safety of machinery -
+            Positioning of safeguards with respect to the approach speeds of parts of the
+            human body", Sec. 6: K = 2000 mm/s). A hand reaching in at 1 m/s closes 15 mm in
+            a step, which lowered the true limit at k+1 below the bound by up to 16 %
+            without it (the "paper" scenario, per segment, oracle). 0: a still person, the
+            paper's implicit assumption.
         predict_hold: predict v_{k+1} and m_eq at k+1 of (15) by integrating the robot's
             own model over the held step (the torque is held for delta_t while the robot
             moves on) at the first solution's torque, linearised around it, and solve
@@ -407,6 +419,14 @@ class EnergyQPParams:
             (m, its own geometry to a sensed human point) is in contact and gets the
             potential-energy constraint (16) at that point (module docstring); the
             ``contact`` argument of :meth:`EnergyQP.solve` adds (16) at ``task_frame``.
+        point_uncertainty_m: with per-segment constraints, how far (m) a human point may
+            be at k+1 from where it is given (after the caller's extrapolation,
+            ``control.human_points``): each pair closer than 100 times this also gets four
+            virtual points this far off the point across its direction n, so that (15)
+            holds toward the directions the nearest point may take (module docstring,
+            "Per segment"); 0: the points as given. 5 mm: the largest error of the
+            extrapolated nearest point of a hand sliding past the tool in the closed-loop
+            runs (an estimate from few runs).
         prune_unreachable: with per-segment constraints, drop the rows of (15) of a pair
             that no admissible acceleration can bring to its bound within the step (its
             speed plus delta_t times the largest |J_C q_ddot| the box of (14) allows, below
@@ -442,6 +462,8 @@ class EnergyQPParams:
     predict_jdot_qdot: bool = True
     predict_bias_drift: bool = True
     limit_at_next_distance: bool = True
+    human_approach_speed_m_s: float = 2.0
+    point_uncertainty_m: float = 0.005
     predict_hold: bool = True
     hold_steps: int = 2
     hold_iterations: int = 2
@@ -484,7 +506,8 @@ class EnergyQPParams:
                         "posture_weight", "posture_damping_m", "posture_kp_per_s2",
                         "posture_kd_per_s", "energy_segment_radius_m",
                         "hold_friction_smoothing_rad_s", "hold_tolerance",
-                        "contact_distance_m")
+                        "contact_distance_m", "human_approach_speed_m_s",
+                        "point_uncertainty_m")
         for name in non_negative:
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
@@ -646,6 +669,8 @@ class EnergyPairs:
             the energy constraints).
         constrained: whether the pair's rows were in the QP (False: pruned as unreachable,
             ``EnergyQPParams.prune_unreachable``, or immovable along n, or no constraints).
+        virtual: the pair's point is a virtual one ``point_uncertainty_m`` off the sensed
+            point ``point_index`` (module docstring, "Per segment").
     """
 
     segment: tuple[str, ...]
@@ -659,6 +684,7 @@ class EnergyPairs:
     kinetic_energy_limit_j: FloatArray
     kinetic_energy_bound_j: FloatArray
     constrained: NDArray[np.bool_]
+    virtual: NDArray[np.bool_]
 
     def __len__(self) -> int:
         return len(self.segment)
@@ -801,13 +827,33 @@ def kinetic_energy_limit_j(distance_m: float, params: EnergyQPParams | None = No
     E_c_safe + K (d - d_safe) on [d_safe, d_max]; E_c_safe below d_safe; E_c_max beyond
     d_max (module docstring).
     """
-    p = params if params is not None else EnergyQPParams()
+    p = params if params is not None else _paper_params()
     d = float(distance_m)
     if math.isnan(d):
         raise ValueError(f"distance_m: must be a number, got {distance_m!r}")
     if d > p.d_max_m:
         return p.kinetic_energy_max_j
     return min(p.e_c_safe_j + p.k_j_per_m * max(d - p.d_safe_m, 0.0), p.kinetic_energy_max_j)
+
+
+def kinetic_energy_limits_j(
+    distances_m: ArrayLike, params: EnergyQPParams | None = None
+) -> FloatArray:
+    """:func:`kinetic_energy_limit_j` over an array of distances (J).
+
+    Raises:
+        ValueError: a NaN distance.
+    """
+    d = np.asarray(distances_m, dtype=float)
+    if np.isnan(d).any():
+        raise ValueError(f"distances_m: must be numbers, got {d!r}")
+    return _limit_j(d, params if params is not None else _paper_params())
+
+
+@functools.cache
+def _paper_params() -> EnergyQPParams:
+    """The default (the paper's) parameters, built once."""
+    return EnergyQPParams()
 
 
 def potential_energy_j(
@@ -1076,7 +1122,8 @@ class EnergyQP:
                 safe_inv_m = np.where(finite, kin.inv_m, 0.0)
                 e_bound = kin.e_limit.copy()
                 if p.limit_at_next_distance:
-                    reach = p.delta_t_s * np.sqrt(2.0 * safe_limit * safe_inv_m)
+                    reach = p.delta_t_s * (np.sqrt(2.0 * safe_limit * safe_inv_m)
+                                           + p.human_approach_speed_m_s)
                     e_bound = np.where(finite, _limit_j(kin.distance - reach, p), e_bound)
                 v_max = np.sqrt(2.0 * np.where(finite, e_bound, 0.0) * safe_inv_m)
                 if p.prune_unreachable and kin.per_segment:
@@ -1211,7 +1258,9 @@ class EnergyQP:
                 point_c_m=kin.point_c, direction=kin.n, distance_m=kin.distance,
                 equivalent_mass_kg=kin.m_eq, kinetic_energy_j=kin.e_now,
                 kinetic_energy_next_j=e_next_all, kinetic_energy_limit_j=kin.e_limit,
-                kinetic_energy_bound_j=e_bound, constrained=constrained)
+                kinetic_energy_bound_j=e_bound, constrained=constrained,
+                virtual=(kin.point_key >= kin.real_points if kin.per_segment
+                         else np.zeros(kin.inv_m.size, dtype=bool)))
         return EnergyQPResult(
             tau_nm=tau,
             q_ddot_rad_s2=q_ddot,
@@ -1370,9 +1419,11 @@ class EnergyQP:
         self, q: FloatArray, q_dot: FloatArray, tau: FloatArray, kin: _Kinetic,
         pairs: NDArray[np.intp],
     ) -> tuple[FloatArray, FloatArray]:
-        """v_C toward n and 1 / m_eq at the end of the held step for the given pairs: the
-        same body points C and directions n of step k, at the state the model's
-        integration reaches (:meth:`_integrate_hold`)."""
+        """v_C toward n and 1 / m_eq at the end of the held step for the given pairs, at
+        the state the model's integration reaches (:meth:`_integrate_hold`): per segment,
+        C and n of the segment's nearest point to the human point at q_{k+1} (eq. 15's
+        v_{k+1} "of the closest point": on a segment moving along a person the nearest
+        point slides over its surface); the end effector's, the body point and n of k."""
         if not kin.per_segment:
             v, inv_m = self._hold(q, q_dot, tau, kin.n[0], kin.hold_point)
             return np.array([v]), np.array([inv_m])
@@ -1381,14 +1432,25 @@ class EnergyQP:
         pin.computeJointJacobians(m, d, q_i)  # and the joint placements at q_i
         joints = kin.joint[pairs]
         used = np.unique(joints)
-        J6 = np.zeros((len(self._segment_joint_ids), 6, self.n_joints))
-        rotation = np.zeros((len(self._segment_joint_ids), 3, 3))
+        count = len(self._segment_joint_ids)
+        J6 = np.zeros((count, 6, self.n_joints))
+        rotation = np.zeros((count, 3, 3))
+        origin = np.zeros((count, 3))
         for k in used.tolist():
             jid = self._segment_joint_ids[k]
             J6[k] = pin.getJointJacobian(m, d, jid, _LWA)
             rotation[k] = d.oMi[jid].rotation
-        n = kin.n[pairs]
-        r = np.einsum("pij,pj->pi", rotation[joints], kin.r_local[pairs])  # R r_local
+            origin[k] = d.oMi[jid].translation
+        assert self.capsules is not None
+        starts, ends = self.capsules.axes_world(d)
+        near = self.capsules.nearest(starts, ends, kin.points,
+                                     (kin.capsule[pairs], kin.point_key[pairs]))
+        if near.capsule.size == pairs.size:  # the nearest points at q_{k+1}
+            n = near.direction
+            r = near.point_c_m - origin[joints]
+        else:  # a point on an axis: the body points of step k
+            n = kin.n[pairs]
+            r = np.einsum("pij,pj->pi", rotation[joints], kin.r_local[pairs])  # R r_local
         # n^T (J_v - [r]x J_w) = n^T J_v - (n x r)^T J_w
         J_c = (np.einsum("pi,pij->pj", n, J6[joints, :3])
                - np.einsum("pi,pij->pj", _cross_rows(n, r), J6[joints, 3:]))
@@ -1466,6 +1528,31 @@ class EnergyQP:
                          np.array(point_idx, dtype=np.intp))
         starts, ends = caps.axes_world(self._pin_data)
         near = caps.nearest(starts, ends, points, selection)
+        parent = near.point.copy()
+        sigma = p.point_uncertainty_m
+        close = np.flatnonzero(near.distance_m < 100.0 * sigma) if sigma > 0 else []
+        if len(close):
+            # Where the point may be instead (module docstring, "Per segment"): four
+            # virtual points sigma off it, across the pair's direction n.
+            n_close = near.direction[close]
+            t_1 = _cross_rows(n_close, np.where(np.abs(n_close[:, :1]) < 0.9, _X, _Y))
+            t_1 /= np.sqrt(np.einsum("ij,ij->i", t_1, t_1))[:, None]
+            t_2 = _cross_rows(n_close, t_1)
+            base = points[near.point[close]]
+            shifted = np.concatenate([base + sigma * t_1, base - sigma * t_1,
+                                      base + sigma * t_2, base - sigma * t_2])
+            extra = (np.tile(near.capsule[close], 4),
+                     points.shape[0] + np.arange(shifted.shape[0]))
+            points = np.concatenate([points, shifted])
+            virtual = caps.nearest(starts, ends, points, extra)
+            near = NearestOnCapsules(
+                *(np.concatenate([a, b]) for a, b in
+                  zip((near.capsule, near.point, near.point_c_m, near.direction,
+                       near.distance_m),
+                      (virtual.capsule, virtual.point, virtual.point_c_m, virtual.direction,
+                       virtual.distance_m), strict=True)))
+            owner = np.tile(parent[close], 4)
+            parent = np.concatenate([parent, owner[virtual.point - extra[1][0]]])
         origin, rotation, J_v, J_w, a_lin, a_ang = self._joint_terms
         joint = caps.joint_of_capsule[near.capsule]
         n = near.direction
@@ -1481,7 +1568,11 @@ class EnergyQP:
                    - np.einsum("pi,pi->p", w, w) * np.einsum("pi,pi->p", n, r))
         kin = _Kinetic(per_segment=True,
                        segment_names=[caps.capsules[k].segment for k in near.capsule.tolist()])
-        kin.point_index = near.point
+        kin.point_index = parent
+        kin.point_key = near.point
+        kin.real_points = human.human_points().shape[0]  # type: ignore[union-attr]
+        kin.points = points
+        kin.capsule = near.capsule
         kin.point_c = near.point_c_m
         kin.n = n
         kin.distance = near.distance_m
@@ -1707,6 +1798,10 @@ class _Kinetic:
         self.distance = self.n_accel = self.v_now = self.inv_m = self.e_limit = empty
         self.m_eq = self.e_now = self.v_free = self.m_eq_next = empty
         self.joint: NDArray[np.intp] = np.zeros(0, dtype=np.intp)
+        self.capsule: NDArray[np.intp] = np.zeros(0, dtype=np.intp)
+        self.points: FloatArray = np.zeros((0, 3))  # the sensed, then the virtual points
+        self.point_key: NDArray[np.intp] = np.zeros(0, dtype=np.intp)  # index in points
+        self.real_points = 0  # points[:real_points] are the sensed ones
         self.hold_point: FloatArray | None = None
 
     def label(self, i: int) -> str:
@@ -1735,6 +1830,10 @@ def _inverse_3x3(A: FloatArray) -> FloatArray:
         [[co_a, co_b, co_c], [co_b, a * i - c * c, b * c - a * f], [co_c, b * c - a * f,
                                                                      a * e - b * b]]
     ) / det
+
+
+_X = np.array([1.0, 0.0, 0.0])
+_Y = np.array([0.0, 1.0, 0.0])
 
 
 def _cross_rows(a: FloatArray, b: FloatArray) -> FloatArray:

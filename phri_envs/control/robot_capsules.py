@@ -1,4 +1,5 @@
-"""The robot's segments as capsules: the point C of the LWR4 energy paper's eq. (2) on each.
+"""The robot's segments as capsules and cylinders: the point C of the LWR4 energy paper's
+eq. (2) on each.
 
 Eq. (2) of the LWR4 energy paper defines the kinetic energy of "the robot segment i in the
 direction of obstacle j" at "the closest point C belonging to the robot segment i". To find
@@ -9,10 +10,9 @@ library), one capsule per geom, fixed in its parent joint's frame:
 
 - a capsule is taken as it is (axis along its local z, half-length and radius);
 - a sphere is a capsule of zero length;
-- a cylinder becomes the capsule of the same axis, half-length and radius, which contains
-  it: the distance from a point to the capsule is never larger than to the cylinder (by at
-  most the radius, beyond the flat ends), so a limit (9)-(10) taken at it errs on the safe
-  side.
+- a cylinder keeps its flat ends (``Capsule.flat_ends``): its nearest point to a point
+  beyond an end lies on the end disc or its rim, not on a hemisphere, so that C, n and d
+  are the simulator's (``mj_geomDistance``'s) for every shape here.
 
 A segment is a robot body (``link1`` ... ``link7``, ``tool`` for the LWR4): the Pinocchio
 frame a geom hangs from. Bodies that do not move (on the universe joint, the base) carry no
@@ -21,9 +21,14 @@ kinetic energy and are not segments. The LWR4's table (``lwr4.xml``; radii and l
 tool cylinders.
 
 For a human point P the nearest point of a capsule (axis a -> b, radius r) is
-C = A + min(r, |P - A|) n with A the point of the axis nearest P and n = (P - A) / |P - A|;
-the distance is |P - A| - r (negative inside), and n is the direction of eq. (2) from C
-toward P. A point on the axis itself has no direction and is skipped.
+C = A + min(r, |P - A|) u with A the point of the axis nearest P and u = (P - A) / |P - A|;
+the distance is |P - A| - r (negative inside). For a cylinder, with s the position of P
+along the axis and rho its distance from the axis line: C is at s clamped to the axis'
+ends and rho clamped to r, so that beyond an end within the radius C lies on the end disc,
+and beside the axis on the mantle; the distance is |P - C| outside and -min(r - rho, end
+gap) inside. n = (P - C) / |P - C| outside, the direction of eq. (2) from C toward P; inside
+(a point in penetration) C is P itself and n is taken from the axis (or the end face)
+outward. A point on the axis itself of a capsule or sphere has no direction and is skipped.
 
 Pure numpy and Pinocchio: no simulator.
 """
@@ -57,6 +62,7 @@ class Capsule:
         start_local_m, end_local_m: the axis' ends in the joint frame (m); equal for a
             sphere.
         radius_m: the radius (m).
+        flat_ends: a cylinder (flat ends) rather than a capsule or sphere.
     """
 
     segment: str
@@ -65,6 +71,7 @@ class Capsule:
     start_local_m: FloatArray
     end_local_m: FloatArray
     radius_m: float
+    flat_ends: bool = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -141,7 +148,7 @@ class RobotCapsules:
             centre = np.asarray(placement.translation)
             capsules.append(Capsule(segment, obj.name, int(obj.parentJoint),
                                     centre - half * axis, centre + half * axis,
-                                    float(shape.radius)))
+                                    float(shape.radius), flat_ends=kind == "Cylinder"))
         #: Every moving robot body with a collision geom, and those kept.
         self.available_segments: tuple[str, ...] = tuple(available)
         self.segments: tuple[str, ...] = tuple(s for s in available if s in wanted)
@@ -155,6 +162,8 @@ class RobotCapsules:
         self._start = np.array([c.start_local_m for c in capsules])
         self._end = np.array([c.end_local_m for c in capsules])
         self.radius_m: FloatArray = np.array([c.radius_m for c in capsules])
+        self.flat_ends: NDArray[np.bool_] = np.array([c.flat_ends for c in capsules],
+                                                     dtype=bool)
 
     def axes_world(self, data: pin.Data) -> tuple[FloatArray, FloatArray]:
         """Each capsule's axis ends a, b in the world (m), from ``data.oMi`` (after a
@@ -191,15 +200,49 @@ class RobotCapsules:
         p = points[point]
         length2 = np.einsum("ij,ij->i", axis, axis)
         along = np.einsum("ij,ij->i", p - a, axis)
-        s = np.clip(np.divide(along, length2, out=np.zeros_like(along), where=length2 > 0.0),
-                    0.0, 1.0)
+        s_free = np.divide(along, length2, out=np.zeros_like(along), where=length2 > 0.0)
+        s = np.clip(s_free, 0.0, 1.0)
         on_axis = a + s[:, None] * axis
         offset = p - on_axis
         gap = np.sqrt(np.einsum("ij,ij->i", offset, offset))
-        keep = gap >= ON_AXIS_M
-        capsule, point, on_axis, offset, gap = (x[keep] for x in
-                                                (capsule, point, on_axis, offset, gap))
-        n = offset / gap[:, None]
         radius = self.radius_m[capsule]
-        point_c = on_axis + np.minimum(radius, gap)[:, None] * n
-        return NearestOnCapsules(capsule, point, point_c, n, gap - radius)
+        flat = self.flat_ends[capsule]
+        # A cylinder: the radial offset from the axis line and the overshoot past an end.
+        line = a + s_free[:, None] * axis
+        radial = p - line
+        rho = np.sqrt(np.einsum("ij,ij->i", radial, radial))
+        length = np.sqrt(length2)
+        overshoot = (np.abs(s_free - 0.5) - 0.5) * length  # > 0 beyond an end (m)
+        keep = np.where(flat, (rho >= ON_AXIS_M) | (overshoot > 0.0), gap >= ON_AXIS_M)
+        (capsule, point, p, on_axis, offset, gap, radius, flat, radial, rho, overshoot,
+         axis, length) = (x[keep] for x in (capsule, point, p, on_axis, offset, gap, radius,
+                                            flat, radial, rho, overshoot, axis, length))
+        point_c = np.empty_like(p)
+        n = np.empty_like(p)
+        distance = np.empty(p.shape[0])
+        # Capsules and spheres (module docstring).
+        cap = ~flat
+        n[cap] = offset[cap] / gap[cap, None]
+        point_c[cap] = on_axis[cap] + np.minimum(radius[cap], gap[cap])[:, None] * n[cap]
+        distance[cap] = gap[cap] - radius[cap]
+        if flat.any():
+            f = flat
+            unit_radial = np.divide(radial[f], rho[f, None], out=np.zeros_like(radial[f]),
+                                    where=rho[f, None] >= ON_AXIS_M)
+            rim = on_axis[f] + np.minimum(rho[f], radius[f])[:, None] * unit_radial
+            outside = (rho[f] > radius[f]) | (overshoot[f] > 0.0)
+            delta = p[f] - rim
+            dist_out = np.sqrt(np.einsum("ij,ij->i", delta, delta))
+            axis_unit = axis[f] / np.where(length[f] > 0.0, length[f], 1.0)[:, None]
+            # Inside: the nearer of the mantle (radially out) and the end face (along the
+            # axis, toward the nearer end).
+            side = np.sign(np.einsum("ij,ij->i", p[f] - on_axis[f], axis_unit))
+            side = np.where(side == 0.0, 1.0, side)
+            to_mantle, to_end = radius[f] - rho[f], -overshoot[f]
+            inward_n = np.where((to_mantle <= to_end)[:, None] & (rho[f, None] >= ON_AXIS_M),
+                                unit_radial, side[:, None] * axis_unit)
+            n[f] = np.where(outside[:, None],
+                            delta / np.where(dist_out > 0.0, dist_out, 1.0)[:, None], inward_n)
+            point_c[f] = np.where(outside[:, None], rim, p[f])
+            distance[f] = np.where(outside, dist_out, -np.minimum(to_mantle, to_end))
+        return NearestOnCapsules(capsule, point, point_c, n, distance)

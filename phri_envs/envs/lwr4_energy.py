@@ -29,6 +29,17 @@ controller commands full torques (the energy paper's QP uses the full model b(q,
   ``distance_sensing="oracle"``.
 - ``human_direction`` (3,): unit vector from the flange toward that nearest human point
   (zeros when nobody is seen).
+- ``human_points_m`` (8, 8, 3): per robot segment (``sensed_segments``: ``link1`` ...
+  ``link7``, ``tool``), its nearest human points (world, m; nearest first; zeros where
+  invalid): from the sensing pipeline (``DistanceReading.segment_points_m``: the nearest
+  points of the cloud at least 10 cm apart, within 7 m, with its rate, latency and noise),
+  or in oracle mode the nearest points of the segment's 8 nearest human geoms within 7 m
+  (``NearestDistance.segment_points``). ``EnergyShield`` bounds each segment's energy
+  (the energy paper's eq. 7, per segment) toward them.
+- ``human_points_valid`` (8, 8), ``MultiBinary``: which entries of ``human_points_m`` are
+  points.
+- ``human_points_age_s`` (1,): how long ago those points were captured (s; the pipeline's
+  latency and frame hold, 0 in oracle mode), as a real pipeline's timestamps tell.
 
 ## Task
 The energy paper's Sec. 4: the flange shuttles between two points A and B, 0.8 m apart
@@ -74,6 +85,12 @@ With ``scenario=None`` wrap it in ``gymnasium.wrappers.TimeLimit``.
 - ``render_mode`` (None, "rgb_array" or "human"; see ``phri_envs.envs.base.PhriEnv``).
 
 ## Version History
+- v1 (unreleased): observation keys ``human_points_m``, ``human_points_valid`` and
+  ``human_points_age_s`` (per robot segment, its nearest sensed human points, and their
+  age); ``info["kinetic_energy_j"]`` is the largest eq. (7) over every robot segment and
+  its nearby human points (it was the end effector's toward the nearest point) and
+  ``info["kinetic_energy_limit_ratio"]`` is new; the EnergyShield bounds every segment
+  (``EnergyQPParams.segments="all"``).
 - v0: initial release. Later, without a change of spaces or rewards: the oracle distance is
   measured from the pipeline's end effector (the tool) rather than the tool and link 7, and
   the info key ``sensed_human_point_m`` was added; ``reset`` takes the option
@@ -84,6 +101,7 @@ With ``scenario=None`` wrap it in ``gymnasium.wrappers.TimeLimit``.
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any
 
 import numpy as np
@@ -130,6 +148,23 @@ class LWR4EnergyEnv(PhriEnv):
         ee_geoms = [g for g in self.world.robot_geom_ids if self.model.geom_bodyid[g] in ee_bodies]
         human_of = [self.metrics.monitor.human_of_geom(g) for g in range(self.model.ngeom)]
         self._oracle = NearestDistance(self.model, ee_geoms, self.world.human_geom_ids, human_of)
+        # Per robot segment, its nearest human points (the energy paper's eq. (7) per
+        # segment): from the pipeline, or in oracle mode from the simulator's geometry.
+        config = self.sensing.config if self.sensing is not None else DepthSensingConfig()
+        #: The robot segments of ``human_points_m`` (body names, in its row order).
+        self.sensed_segments: tuple[str, ...] = tuple(config.segment_bodies)
+        self._points_per_segment = config.points_per_segment
+        self._points_within_m = config.segment_points_within_m
+        segment_geoms = [[g for g in self.world.robot_geom_ids
+                          if self.model.body(int(self.model.geom_bodyid[g])).name == body]
+                         for body in self.sensed_segments]
+        flat = [g for geoms in segment_geoms for g in geoms]
+        self._oracle_segments = NearestDistance(self.model, flat, self.world.human_geom_ids,
+                                                human_of)
+        rows = iter(range(len(flat)))
+        self._segment_rows = [[next(rows) for _ in geoms] for geoms in segment_geoms]
+        self._human_points = self._no_human_points()
+        self._points_age_s = 0.0
         self.world.reset()
         home_flange = self.data.site("flange").xpos.copy()
         points = home_flange + np.asarray(TASK_POINTS_FROM_HOME_M)
@@ -163,6 +198,12 @@ class LWR4EnergyEnv(PhriEnv):
                 "task_target_acc_m_s2": spaces.Box(-np.inf, np.inf, (3,), dtype=np.float32),
                 "human_distance_m": spaces.Box(-np.inf, np.inf, (1,), dtype=np.float32),
                 "human_direction": spaces.Box(-1.0, 1.0, (3,), dtype=np.float32),
+                "human_points_m": spaces.Box(
+                    -np.inf, np.inf, (len(self.sensed_segments), self._points_per_segment, 3),
+                    dtype=np.float32),
+                "human_points_valid": spaces.MultiBinary(
+                    [len(self.sensed_segments), self._points_per_segment]),
+                "human_points_age_s": spaces.Box(0.0, np.inf, (1,), dtype=np.float32),
             }
         )
         self._target = np.zeros(3)
@@ -216,11 +257,23 @@ class LWR4EnergyEnv(PhriEnv):
             point = reading.nearest_human_point_m
             status = reading.status
             distance = float(reading.distance_m)
+            if reading.segment_points_m is not None and reading.segment_points_valid is not None:
+                self._human_points = (reading.segment_points_m, reading.segment_points_valid)
+            else:
+                self._human_points = self._no_human_points()
+            captured = reading.capture_time_s
+            self._points_age_s = (float(self.data.time) - captured if math.isfinite(captured)
+                                  else 0.0)
         else:
             nearest = self._oracle.compute(self.model, self.data, 7.0)
             point = nearest.human_point_m
             status = "oracle"
             distance = float(nearest.distance_m)
+            points, valid, _ = self._oracle_segments.segment_points(
+                self.model, self.data, self._segment_rows, self._points_per_segment,
+                self._points_within_m, 7.0)
+            self._human_points = (points, valid)
+            self._points_age_s = 0.0
         if point is None:
             self._distance = (distance, np.zeros(3), status)
             self._sensed_point = None
@@ -230,6 +283,10 @@ class LWR4EnergyEnv(PhriEnv):
         norm = float(np.linalg.norm(offset))
         direction = offset / norm if norm > 1e-9 else np.zeros(3)
         self._distance = (distance, direction, status)
+
+    def _no_human_points(self) -> tuple[np.ndarray, np.ndarray]:
+        shape = (len(self.sensed_segments), self._points_per_segment)
+        return np.zeros((*shape, 3)), np.zeros(shape, dtype=bool)
 
     def _point_info(self) -> np.ndarray | None:
         return None if self._sensed_point is None else self._sensed_point.copy()
@@ -246,4 +303,7 @@ class LWR4EnergyEnv(PhriEnv):
             "task_target_acc_m_s2": self._target_acc.astype(np.float32),
             "human_distance_m": np.array([self._distance[0]], dtype=np.float32),
             "human_direction": self._distance[1].astype(np.float32),
+            "human_points_m": self._human_points[0].astype(np.float32),
+            "human_points_valid": self._human_points[1].astype(np.int8),
+            "human_points_age_s": np.array([self._points_age_s], dtype=np.float32),
         }

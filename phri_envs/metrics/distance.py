@@ -36,12 +36,20 @@ Sensing (:class:`DepthSensingPipeline`), after the energy paper, Sec. 4.1
        simulator's semantic label replaces the paper's Euclidean clustering, which would
        find the same cluster for a person standing apart from the robot);
     5. the minimum distance from those points to the end-effector geoms (exact point to
-       sphere / capsule / cylinder / box distances).
+       sphere / capsule / cylinder / box distances);
+    6. per robot segment (``DepthSensingConfig.segment_bodies``, the energy paper's eq. (7)
+       written per segment i), the distance from every point to that segment's geoms, and
+       the segment's nearest points of the cloud: its nearest point, then the nearest one
+       at least ``segment_point_separation_m`` (10 cm) from those taken, and so on, up to
+       ``points_per_segment`` (8) within ``segment_points_within_m`` (7 m): the nearest
+       points of the nearby parts of a person (a hand, the forearm, the chest), among
+       which the nearest point jumps when a limb moves in.
 
     A refinement pass casts a second, dense ray patch (7 x 7 rays, 3 native pixels apart)
     around the coarse point nearest to the end effector in each sensor that sees the
-    human: it recovers the dense cloud's minimum where it matters, at a fraction of the
-    cost of a dense cast. Only rays that can meet a person are cast (exactly: the others
+    human, and one around its coarse point nearest to any segment when that is another: it
+    recovers the dense cloud's minimum where it matters, at a fraction of the cost of a
+    dense cast. Only rays that can meet a person are cast (exactly: the others
     could not return a human point); ``tests/test_metrics_distance.py`` checks that the
     culled and the full grid give the same points.
 
@@ -60,6 +68,7 @@ handed in (the env's ``np_random``), so a seeded episode senses the same distanc
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections import deque
 from collections.abc import Sequence
@@ -79,6 +88,7 @@ __all__ = [
     "DepthSensingPipeline",
     "DepthSensor",
     "DistanceReading",
+    "NearbyPairs",
     "NearestDistance",
     "NearestPoints",
     "points_to_geoms_distance_m",
@@ -214,6 +224,104 @@ class NearestDistance:
             results.append(self._narrow(model, data, rows, sub_lower.ravel(), order, distmax_m))
         return results
 
+    def nearby_pairs(
+        self, model: mujoco.MjModel, data: mujoco.MjData, nearby_m: float,
+        per_robot_geom: int, distmax_m: float = 10.0,
+        robot_rows: Sequence[int] | None = None,
+    ) -> NearbyPairs:
+        """For each robot geom, its ``per_robot_geom`` nearest human geoms closer than
+        ``nearby_m``, and always its nearest one (closer than ``distmax_m``).
+
+        The nearest point of each nearby human geom, per robot geom: the points that eq.
+        (7) of the LWR4 energy paper is evaluated toward (``metrics.energy``). One broad
+        phase for all (module docstring); per robot geom, the narrow phase on the pairs in
+        increasing order of their lower bound until it exceeds the k-th best distance (or
+        ``nearby_m`` once the nearest is found).
+
+        Args:
+            robot_rows: indices into ``robot_geoms`` to search from (None: all).
+        """
+        empty = NearbyPairs(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0),
+                            np.zeros((0, 3)), np.zeros((0, 3)))
+        if self.robot_geoms.size == 0 or self.human_geoms.size == 0 or per_robot_geom < 1:
+            return empty
+        rows = self._all_rows if robot_rows is None else np.asarray(robot_rows, np.int64)
+        xpos = data.geom_xpos
+        centre_dist = cdist(xpos[self.robot_geoms[rows]], xpos[self.human_geoms])
+        lower = centre_dist - self._radius_sum[rows]
+        robot_list = self.robot_geoms[rows].tolist()
+        human_list = self._human_list
+        nearby_m = float(nearby_m)
+        found: list[tuple[int, int, float, FloatArray]] = []
+        for i, g_robot in enumerate(robot_list):
+            row_lower = lower[i]
+            # Candidates: under the nearest's upper bound (its centre distance) or nearby_m.
+            bound = min(max(float(centre_dist[i].min()), float(nearby_m)), float(distmax_m))
+            order = np.flatnonzero(row_lower < bound)
+            order = order[np.argsort(row_lower[order])]
+            best: list[tuple[float, int]] = []  # (distance, human index), sorted
+            threshold = float(distmax_m)
+            for j, low in zip(order.tolist(), row_lower[order].tolist(), strict=True):
+                if low >= threshold:
+                    break
+                dist = mujoco.mj_geomDistance(model, data, g_robot, human_list[j],
+                                              threshold, None)
+                if dist < threshold:
+                    bisect.insort(best, (dist, j))
+                    del best[per_robot_geom:]
+                    # The nearest is kept at any distance; the others within nearby_m.
+                    threshold = (best[-1][0] if len(best) == per_robot_geom
+                                 else max(nearby_m, best[0][0]))
+            for rank, (dist, j) in enumerate(best):
+                if rank == 0 or dist < nearby_m:
+                    # The points of the kept pairs (the search asked for distances only).
+                    mujoco.mj_geomDistance(model, data, g_robot, human_list[j], dist + 1.0,
+                                           self._fromto)
+                    found.append((i, j, dist, self._fromto.copy()))
+        if not found:
+            return empty
+        fromto = np.array([f[3] for f in found])
+        return NearbyPairs(
+            robot_geom=self.robot_geoms[rows][[f[0] for f in found]],
+            human_geom=self.human_geoms[[f[1] for f in found]],
+            distance_m=np.array([f[2] for f in found]),
+            robot_point_m=fromto[:, :3].copy(),
+            human_point_m=fromto[:, 3:].copy(),
+        )
+
+    def segment_points(
+        self, model: mujoco.MjModel, data: mujoco.MjData,
+        segment_rows: Sequence[Sequence[int]], per_segment: int, within_m: float,
+        distmax_m: float = 10.0,
+    ) -> tuple[FloatArray, NDArray[np.bool_], FloatArray]:
+        """Per segment (its robot geoms, rows into ``robot_geoms``), the nearest points of
+        its ``per_segment`` nearest human geoms within ``within_m``, and always of its
+        nearest one: (S, K, 3) points (world, m; zeros where invalid), (S, K) validity and
+        (S, K) distances (m; inf where invalid), nearest first (:meth:`nearby_pairs` per
+        geom, merged per segment)."""
+        count = len(segment_rows)
+        points = np.zeros((count, per_segment, 3))
+        valid = np.zeros((count, per_segment), dtype=bool)
+        dists = np.full((count, per_segment), math.inf)
+        rows = [r for segment in segment_rows for r in segment]
+        pairs = self.nearby_pairs(model, data, within_m, per_segment, distmax_m, rows)
+        row_of_geom = {int(g): r for r, g in enumerate(self.robot_geoms.tolist())}
+        segment_of_row = {r: k for k, segment in enumerate(segment_rows) for r in segment}
+        best: list[dict[int, tuple[float, FloatArray]]] = [{} for _ in range(count)]
+        for i in range(len(pairs)):
+            k = segment_of_row[row_of_geom[int(pairs.robot_geom[i])]]
+            human = int(pairs.human_geom[i])
+            dist = float(pairs.distance_m[i])
+            if human not in best[k] or dist < best[k][human][0]:
+                best[k][human] = (dist, pairs.human_point_m[i])
+        for k, found in enumerate(best):
+            ranked = sorted(found.values(), key=lambda item: item[0])[:per_segment]
+            for slot, (dist, point) in enumerate(ranked):
+                if slot and dist >= within_m:
+                    break
+                points[k, slot], valid[k, slot], dists[k, slot] = point, True, dist
+        return points, valid, dists
+
     def _narrow(
         self,
         model: mujoco.MjModel,
@@ -251,6 +359,37 @@ class NearestDistance:
             robot_body=int(model.geom_bodyid[best_pair[0]]),
             human=int(self._human_of_geom[best_pair[1]]),
         )
+
+
+@dataclass(frozen=True, eq=False)
+class NearbyPairs:
+    """Robot-human geom pairs near each other, one row per pair (:meth:`NearestDistance.
+    nearby_pairs`).
+
+    Attributes:
+        robot_geom, human_geom: geom ids (k,).
+        distance_m: signed surface distance (k,), m (negative in penetration).
+        robot_point_m, human_point_m: (k, 3) the two closest points, world frame, m.
+    """
+
+    robot_geom: NDArray[np.int64]
+    human_geom: NDArray[np.int64]
+    distance_m: FloatArray
+    robot_point_m: FloatArray
+    human_point_m: FloatArray
+
+    def __len__(self) -> int:
+        return int(self.robot_geom.size)
+
+    def directions(self) -> FloatArray:
+        """(k, 3) unit vectors from each robot point toward its human point; in penetration
+        the narrow phase's segment runs the other way and is flipped (as
+        :attr:`NearestPoints.direction`); zero where the points coincide."""
+        delta = self.human_point_m - self.robot_point_m
+        norm = np.sqrt(np.einsum("ij,ij->i", delta, delta))
+        sign = np.where(self.distance_m >= 0.0, 1.0, -1.0)
+        scale = np.divide(sign, norm, out=np.zeros_like(norm), where=norm > 1e-12)
+        return delta * scale[:, None]
 
 
 def points_to_geoms_distance_m(
@@ -417,6 +556,11 @@ class DepthSensor:
         return uu.ravel(), vv.ravel()
 
 
+#: The LWR4's moving segments (bodies with a collision geom, base to tool, lwr4.xml): the
+#: segments of the energy paper's eq. (7) the sensing reports human points for.
+LWR4_SEGMENTS: tuple[str, ...] = ("link1", "link2", "link3", "link4", "link5", "link6",
+                                  "link7", "tool")
+
 #: Three Kinects around the LWR4 cell (scene.xml: base at the origin, humans enter from +x
 #: and +y, floor at z = -0.75 m), about 2 m from the workspace and 1.9 m above the floor,
 #: aimed at the region the end effector sweeps: two on the sides of the approach path and
@@ -452,6 +596,20 @@ class DepthSensingConfig:
         diagnostics: Compare with the ground truth (true distance, error, occlusion status).
         visibility_tolerance_m: A sensor sees the true nearest point when its ray toward it
             hits the same human geom within this distance of the point, m.
+        segment_bodies: Robot bodies (segments) the pipeline also reports the nearest
+            human points for (``DistanceReading.segment_points_m``: the LWR4 energy paper's
+            eq. (7) per segment); () for none.
+        points_per_segment: Human points reported per segment, at most: its nearest one,
+            then the nearest at least ``segment_point_separation_m`` from those already
+            taken, and so on (the nearest points of the nearby parts of the cloud: a hand,
+            a forearm, the chest ...).
+        segment_points_within_m: Beyond the first, only points closer than this to the
+            segment are reported, m; the paper's d_max, 7 m, beyond which its limit
+            (9)-(10) no longer changes. Twice the metrics' ``nearby_points_per_segment``
+            (4) points are reported: a point must be known before it is among the nearest.
+        segment_point_separation_m: Least distance between two points reported for one
+            segment, m: about a hand's width (an estimate), so that the points are those
+            of different parts of a person.
     """
 
     sensors: tuple[DepthSensor, ...] = DEFAULT_LWR4_SENSORS
@@ -466,6 +624,10 @@ class DepthSensingConfig:
     on_no_human: str = "max_distance"
     diagnostics: bool = True
     visibility_tolerance_m: float = 0.01
+    segment_bodies: tuple[str, ...] = LWR4_SEGMENTS
+    points_per_segment: int = 8
+    segment_points_within_m: float = 7.0
+    segment_point_separation_m: float = 0.1
 
     def __post_init__(self) -> None:
         if not self.sensors:
@@ -480,6 +642,14 @@ class DepthSensingConfig:
             )
         if self.refine_stride_px < 0 or self.refine_half_width_px < 0:
             raise ValueError("refine_stride_px and refine_half_width_px must be >= 0")
+        if isinstance(self.points_per_segment, bool) or not isinstance(
+                self.points_per_segment, int) or self.points_per_segment < 1:
+            raise ValueError(f"points_per_segment: must be an integer >= 1, got "
+                             f"{self.points_per_segment!r}")
+        for name in ("segment_points_within_m", "segment_point_separation_m"):
+            value = getattr(self, name)
+            if not (0.0 <= value < math.inf):
+                raise ValueError(f"{name}: must be >= 0 and finite, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -502,6 +672,12 @@ class DistanceReading:
         error_m: ``distance_m - true_distance_m`` (nan without diagnostics).
         nearest_point_visible: Whether some sensor sees the true nearest human point
             (diagnostics; False without them).
+        segment_points_m: (S, K) x 3 human points per segment of ``config.segment_bodies``
+            (world, m; zeros where invalid): each segment's nearest points of the cloud
+            (``DepthSensingConfig.points_per_segment``), nearest first, at capture.
+        segment_points_valid: (S, K) which of those are points.
+        segment_distances_m: (S, K) their distances to the segment's geoms at capture (m;
+            ``inf`` where invalid).
     """
 
     distance_m: float
@@ -515,6 +691,9 @@ class DistanceReading:
     true_distance_m: float = math.nan
     error_m: float = math.nan
     nearest_point_visible: bool = False
+    segment_points_m: FloatArray | None = field(default=None, compare=False)
+    segment_points_valid: NDArray[np.bool_] | None = field(default=None, compare=False)
+    segment_distances_m: FloatArray | None = field(default=None, compare=False)
 
     @property
     def ok(self) -> bool:
@@ -538,7 +717,13 @@ class _SceneGeoms:
         robot_geoms: NDArray[np.int64],
         ee_geoms: NDArray[np.int64],
         padding_m: float,
+        segment_geoms: Sequence[NDArray[np.int64]] = (),
     ) -> None:
+        #: Per segment: geom types, sizes, positions, orientations.
+        self.segments = [
+            (model.geom_type[g].tolist(), model.geom_size[g], data.geom_xpos[g],
+             data.geom_xmat[g]) for g in segment_geoms
+        ]
         self.human_pos = data.geom_xpos[human_geoms]
         self.human_rbound = model.geom_rbound[human_geoms]
         self.ee_types = model.geom_type[ee_geoms].tolist()
@@ -604,6 +789,17 @@ class DepthSensingPipeline:
         )
         if self._ee_geoms.size == 0:
             raise ValueError("end_effector_bodies: those bodies carry no collision geom")
+        unknown = [b for b in cfg.segment_bodies if b not in names]
+        if unknown:
+            raise ValueError(f"segment_bodies: no such bodies {unknown}")
+        self._segment_geoms = [
+            np.array([g for g in self._robot_geoms if names[int(model.geom_bodyid[g])] == b],
+                     dtype=np.int64) for b in cfg.segment_bodies
+        ]
+        bare = [b for b, g in zip(cfg.segment_bodies, self._segment_geoms, strict=True)
+                if g.size == 0]
+        if bare:
+            raise ValueError(f"segment_bodies: {bare} carry no collision geom")
         self._human_geoms = np.flatnonzero(self._geom_human >= 0)
         self._geom_human_or_none = np.append(self._geom_human, -1)
         # Rays see the geom groups of the collision geoms (3 in phri_envs) and of the static
@@ -684,6 +880,7 @@ class DepthSensingPipeline:
             publish_time_s=math.nan,
             n_human_points=0,
             n_human_points_per_sensor=(0,) * len(self.config.sensors),
+            **self._no_segment_points(),
         )
 
     def update(self, model: mujoco.MjModel, data: mujoco.MjData) -> DistanceReading:
@@ -714,7 +911,7 @@ class DepthSensingPipeline:
         t = float(data.time)
         scene = _SceneGeoms(
             model, data, self._human_geoms, self._robot_geoms, self._ee_geoms,
-            cfg.robot_filter_padding_m,
+            cfg.robot_filter_padding_m, self._segment_geoms,
         )
         candidates = self._grid_candidates(scene)
         points, humans, sensors = self._cast(
@@ -723,14 +920,19 @@ class DepthSensingPipeline:
             [self._grid_depth_per_dist[k][c] for k, c in enumerate(candidates)],
         )
         points, humans, sensors, dists = self._filter(scene, points, humans, sensors)
+        segment_dists = self._segment_distances(scene, points)
         if cfg.refine_stride_px > 0 and points.shape[0]:
-            rays, depth_per_dist = self._refine_rays(points, sensors, dists)
+            near = [dists] + ([segment_dists.min(axis=0)] if segment_dists.shape[0] else [])
+            rays, depth_per_dist = self._refine_rays(points, sensors, near)
             p2, h2, s2 = self._cast(model, data, rays, depth_per_dist)
             p2, h2, s2, d2 = self._filter(scene, p2, h2, s2)
             points = np.concatenate([points, p2])
             humans = np.concatenate([humans, h2])
             sensors = np.concatenate([sensors, s2])
             dists = np.concatenate([dists, d2])
+            segment_dists = np.concatenate(
+                [segment_dists, self._segment_distances(scene, p2)], axis=1)
+        segment_points, segment_valid, segment_d = self._segment_points(points, segment_dists)
         per_sensor = np.bincount(sensors, minlength=len(cfg.sensors))
         n_points = int(points.shape[0])
         if n_points:
@@ -765,7 +967,49 @@ class DepthSensingPipeline:
             true_distance_m=true_distance,
             error_m=error,
             nearest_point_visible=visible,
+            segment_points_m=segment_points,
+            segment_points_valid=segment_valid,
+            segment_distances_m=segment_d,
         )
+
+    def _no_segment_points(self) -> dict[str, FloatArray | NDArray[np.bool_]]:
+        """The segment fields of a reading without human points."""
+        shape = (len(self._segment_geoms), self.config.points_per_segment)
+        return {"segment_points_m": np.zeros((*shape, 3)),
+                "segment_points_valid": np.zeros(shape, dtype=bool),
+                "segment_distances_m": np.full(shape, math.inf)}
+
+    def _segment_distances(self, scene: _SceneGeoms, points: FloatArray) -> FloatArray:
+        """(S, n) distance of each human point to each segment's geoms (m)."""
+        out = np.empty((len(scene.segments), points.shape[0]))
+        for k, (types, size, pos, mat) in enumerate(scene.segments):
+            out[k] = points_to_geoms_distance_m(points, types, size, pos, mat)
+        return out
+
+    def _segment_points(
+        self, points: FloatArray, segment_dists: FloatArray
+    ) -> tuple[FloatArray, NDArray[np.bool_], FloatArray]:
+        """Each segment's reported points (module docstring, step 6): its nearest human
+        point, then the nearest one at least ``segment_point_separation_m`` from those
+        taken, ..., up to ``points_per_segment``, beyond the first only within
+        ``segment_points_within_m``."""
+        cfg = self.config
+        empty = self._no_segment_points()
+        out, valid, dist = (empty["segment_points_m"], empty["segment_points_valid"],
+                            empty["segment_distances_m"])
+        if points.shape[0] == 0:
+            return out, valid, dist
+        separation2 = cfg.segment_point_separation_m ** 2
+        for k in range(segment_dists.shape[0]):
+            d = segment_dists[k].copy()
+            for slot in range(cfg.points_per_segment):
+                i = int(np.argmin(d))
+                if not math.isfinite(d[i]) or (slot and d[i] >= cfg.segment_points_within_m):
+                    break
+                out[k, slot], valid[k, slot], dist[k, slot] = points[i], True, d[i]
+                gap = points - points[i]
+                d[np.einsum("ij,ij->i", gap, gap) < separation2] = math.inf
+        return out, valid, dist
 
     def _cast(
         self,
@@ -893,22 +1137,29 @@ class DepthSensingPipeline:
         ]
 
     def _refine_rays(
-        self, points: FloatArray, sensors: NDArray[np.int64], dists: FloatArray
+        self, points: FloatArray, sensors: NDArray[np.int64], dists: Sequence[FloatArray]
     ) -> tuple[list[FloatArray], list[FloatArray]]:
-        """Per sensor, a dense ray patch around the pixel of its point nearest to the EE.
+        """Per sensor, a dense ray patch around the pixel of its point nearest to the EE
+        (the first distances of ``dists``) and one around its point nearest to the robot
+        (the others', when a different point).
 
         Returns world directions and z per unit length, empty for sensors without points
         or whose patch falls outside the image.
         """
         n_sensors = len(self.config.sensors)
-        # Each sensor's point nearest to the end effector: the minimum of its run (points
-        # come grouped by sensor, in sensor order).
-        which = np.unique(sensors)
-        starts = np.searchsorted(sensors, which)
-        nearest = np.array(
-            [start + int(np.argmin(dists[start:end])) for start, end in
-             zip(starts.tolist(), [*starts[1:].tolist(), sensors.size], strict=True)]
-        )
+        # Each sensor's nearest point: the minimum of its run (points come grouped by
+        # sensor, in sensor order).
+        present = np.unique(sensors)
+        starts = np.searchsorted(sensors, present)
+        ends = [*starts[1:].tolist(), sensors.size]
+        chosen: list[tuple[int, int]] = []
+        for values in dists:
+            for k, start, end in zip(present.tolist(), starts.tolist(), ends, strict=True):
+                pick = (k, start + int(np.argmin(values[start:end])))
+                if pick not in chosen:
+                    chosen.append(pick)
+        which = np.array([k for k, _ in chosen], dtype=np.int64)
+        nearest = np.array([i for _, i in chosen], dtype=np.int64)
         cam = np.einsum("sk,skj->sj", points[nearest] - self._origins[which],
                         self._rotations[which])
         focal = self._focal[which]
@@ -924,12 +1175,14 @@ class DepthSensingPipeline:
         norm = np.sqrt(x * x + y * y + 1.0)
         unit = np.stack([x / norm, y / norm, 1.0 / norm], axis=-1)  # (s, p, 3)
         world = np.einsum("spk,sjk->spj", unit, self._rotations[which])
-        rays: list[FloatArray] = [np.zeros((0, 3))] * n_sensors
-        depth_per_dist: list[FloatArray] = [np.zeros(0)] * n_sensors
+        ray_parts: list[list[FloatArray]] = [[] for _ in range(n_sensors)]
+        depth_parts: list[list[FloatArray]] = [[] for _ in range(n_sensors)]
         for row, k in enumerate(which.tolist()):
             mask = inside[row]
-            rays[k] = world[row][mask]
-            depth_per_dist[k] = unit[row, :, 2][mask]
+            ray_parts[k].append(world[row][mask])
+            depth_parts[k].append(unit[row, :, 2][mask])
+        rays = [np.concatenate(r) if r else np.zeros((0, 3)) for r in ray_parts]
+        depth_per_dist = [np.concatenate(z) if z else np.zeros(0) for z in depth_parts]
         return rays, depth_per_dist
 
     def _visible(self, model: mujoco.MjModel, data: mujoco.MjData, point_m: FloatArray) -> bool:

@@ -16,6 +16,25 @@ Kinetic energy toward the human, eqs. (2) and (7)
     (``point="robot"``): for the KR5, whose links pass close to a co-worker, the nearest
     link can matter more than the tool.
 
+Ground truth of every segment toward every nearby human point (``info``)
+    ``kinetic_energy_j`` is the largest eq. (7) over the pairs (robot segment i, human
+    point j): for each robot collision geom, the nearest point of each of its
+    ``EnergyConfig.nearby_points_per_segment`` (4) nearest human collision geoms closer than
+    ``nearby_distance_m`` (7 m), and always of its nearest one
+    (``metrics.distance.NearestDistance.nearby_pairs``): the nearest points of the nearby
+    human parts, among which the nearest point jumps; C and n from MuJoCo's narrow
+    phase (the two closest points), v from ``cvel``, M from ``mj_solveM``, all at the
+    state the step ended on. ``kinetic_energy_limit_ratio`` is the largest
+    ``E_ij / E_c_limit(d_ij)`` over the same pairs, E_c_limit the paper's eqs. (9)-(10)
+    with its parameters (``control.energy_qp.kinetic_energy_limits_j``, E_safe = 0.02 J,
+    K = 0.4 J/m, d_safe = 0.3 m, d_max = 7 m) at the true distance d_ij: the bound the
+    paper states, judged on the simulator, whatever controller runs. Every robot segment
+    counts (the paper's eq. (2) is written per segment i; its experiment bounded the end
+    effector alone). A controller's own view of the same quantities (its model, its sensed
+    points) is not this: ``EnergyShield`` reports it under ``shield_*`` keys.
+    (``EnergyConfig.point`` keeps the single point C on the end effector, the paper's
+    choice, for :class:`KineticEnergy` users; ``info`` no longer reads it.)
+
 Potential energy in contact, eq. (8)
     As extracted, ``S_p = E_p|k = -m_eq^{EE,*} Xddot_C|k^{EE,*} || X_C|k - X*_C|k ||``:
     the force driving the contact point C toward its desired position X* (eq. 5: the
@@ -77,17 +96,21 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from phri_envs.control.energy_qp import kinetic_energy_limits_j
 from phri_envs.metrics.contacts import ContactMonitor, PairContact
+from phri_envs.metrics.distance import NearbyPairs
 
 __all__ = [
     "EnergyConfig",
     "ImpactDissipation",
     "ImpactEnergy",
     "KineticEnergy",
+    "PairEnergies",
     "contact_force_on_human_n",
     "contact_normal_robot_to_human",
     "equivalent_mass_kg",
     "kinetic_energy_toward",
+    "pair_kinetic_energies",
     "point_velocity_jacobian",
     "point_velocity_m_s",
     "potential_energy_j",
@@ -106,15 +129,30 @@ class EnergyConfig:
         end_effector_bodies: Robot bodies that make up the end effector.
         impact_window_s: Latest "just after" of an impact (its compression phase), s
             after onset.
+        nearby_distance_m: human geoms closer than this to a robot geom (m) can count as
+            nearby for ``kinetic_energy_j`` and ``kinetic_energy_limit_ratio`` (module
+            docstring); 7 m, the LWR4 energy paper's d_max, beyond which its limit (9)-(10)
+            no longer changes.
+        nearby_points_per_segment: of those, the nearest this many per robot geom (the
+            nearest parts of the people around it: a hand, a forearm, the chest ...).
     """
 
     point: str = "ee"
     end_effector_bodies: tuple[str, ...] = ("tool",)
     impact_window_s: float = 0.1
+    nearby_distance_m: float = 7.0
+    nearby_points_per_segment: int = 4
 
     def __post_init__(self) -> None:
         if self.point not in ("ee", "robot"):
             raise ValueError(f"point must be one of 'ee', 'robot'; got {self.point!r}")
+        if isinstance(self.nearby_points_per_segment, bool) or not isinstance(
+                self.nearby_points_per_segment, int) or self.nearby_points_per_segment < 1:
+            raise ValueError(f"nearby_points_per_segment: must be an integer >= 1, got "
+                             f"{self.nearby_points_per_segment!r}")
+        if not (0.0 <= self.nearby_distance_m < math.inf):
+            raise ValueError(f"nearby_distance_m: must be >= 0 and finite, got "
+                             f"{self.nearby_distance_m!r}")
         if not (0.0 < self.impact_window_s < math.inf):
             raise ValueError(
                 f"impact_window_s must be a positive finite number, got {self.impact_window_s!r}"
@@ -216,6 +254,93 @@ def kinetic_energy_toward(
         return KineticEnergy(0.0, mass, speed)
     approach = max(speed, 0.0)
     return KineticEnergy(0.5 * mass * approach * approach, mass, speed)
+
+
+@dataclass(frozen=True, eq=False)
+class PairEnergies:
+    """Eq. (7) of each (robot segment, human point) pair (:func:`pair_kinetic_energies`).
+
+    Attributes:
+        robot_body: robot body of each pair (k,).
+        energy_j: ``1/2 m_eq max(v, 0)^2`` (k,), J.
+        limit_j: eqs. (9)-(10) at the pair's distance (k,), J.
+        equivalent_mass_kg: m_eq at C along n (k,), kg (inf: C cannot move along n).
+        speed_toward_m_s: v of C along n (k,), m/s.
+    """
+
+    robot_body: NDArray[np.int64]
+    energy_j: FloatArray
+    limit_j: FloatArray
+    equivalent_mass_kg: FloatArray
+    speed_toward_m_s: FloatArray
+
+    @property
+    def ratio(self) -> FloatArray:
+        """``energy_j / limit_j`` per pair."""
+        return self.energy_j / self.limit_j
+
+    def max_energy_j(self) -> float:
+        """The largest energy (0 without pairs), J."""
+        return float(self.energy_j.max()) if self.energy_j.size else 0.0
+
+    def max_ratio(self) -> float:
+        """The largest ratio to the limit (0 without pairs)."""
+        return float(self.ratio.max()) if self.energy_j.size else 0.0
+
+
+def pair_kinetic_energies(
+    model: mujoco.MjModel, data: mujoco.MjData, pairs: NearbyPairs
+) -> PairEnergies:
+    """Eq. (7) at each pair's robot point C toward its human point, and its limit (9)-(10).
+
+    The velocity that goes with ``data``'s positions (``cvel``: after ``mj_step``, the
+    last physics step's starting state, as every positions-derived quantity here); m_eq
+    from ``mj_jac`` at C and ``mj_solveM``; one ``mj_solveM`` call for every pair. Pairs
+    whose two points coincide have no direction and carry 0 J.
+    """
+    count = len(pairs)
+    bodies = model.geom_bodyid[pairs.robot_geom].astype(np.int64)
+    if count == 0:
+        empty = np.zeros(0)
+        return PairEnergies(bodies, empty, empty, empty, empty)
+    directions = pairs.directions()
+    points = pairs.robot_point_m
+    # Per body: the Jacobian of its frame origin and its twist (at its centre of mass);
+    # each point's row and speed then follow by v + w x r.
+    unique, index = np.unique(bodies, return_inverse=True)
+    jacp = np.empty((unique.size, 3, model.nv))
+    jacr = np.empty_like(jacp)
+    twist = np.empty((unique.size, 6))
+    for k, body in enumerate(unique.tolist()):
+        mujoco.mj_jacBody(model, data, jacp[k], jacr[k], body)
+        mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_BODY, body, twist[k], 0)
+    r_origin = points - data.xpos[unique][index]
+    # n . (w x r) = w . (r x n)
+    j_c = (np.einsum("pi,pij->pj", directions, jacp[index])
+           + np.einsum("pi,pij->pj", _cross_rows(r_origin, directions), jacr[index]))
+    r_com = points - data.xipos[unique][index]
+    w, v = twist[index, :3], twist[index, 3:]
+    speed = np.einsum("pi,pi->p", directions, v + _cross_rows(w, r_com))
+    solution = np.empty_like(j_c)
+    mujoco.mj_solveM(model, data, solution, j_c)
+    inverse = np.einsum("ij,ij->i", j_c, solution)
+    movable = inverse > 1e-12
+    mass = np.where(movable, 1.0 / np.where(movable, inverse, 1.0), math.inf)
+    approach = np.maximum(speed, 0.0)
+    energy = np.where(movable, 0.5 * np.where(movable, mass, 0.0) * approach**2, 0.0)
+    limit = kinetic_energy_limits_j(pairs.distance_m)
+    return PairEnergies(bodies, energy, limit, mass, speed)
+
+
+#: The Levi-Civita symbol: (a x b)_i = eps_ijk a_j b_k.
+_LEVI_CIVITA = np.zeros((3, 3, 3))
+_LEVI_CIVITA[0, 1, 2] = _LEVI_CIVITA[1, 2, 0] = _LEVI_CIVITA[2, 0, 1] = 1.0
+_LEVI_CIVITA[0, 2, 1] = _LEVI_CIVITA[2, 1, 0] = _LEVI_CIVITA[1, 0, 2] = -1.0
+
+
+def _cross_rows(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Row-wise cross products of two (k, 3) arrays, one einsum (np.cross is slow here)."""
+    return np.einsum("ijk,pj,pk->pi", _LEVI_CIVITA, a, b)
 
 
 def contact_force_on_human_n(

@@ -29,8 +29,14 @@ Keys (:data:`INFO_KEYS`; every one at every step, Python ``bool``/``float``/``st
   after each impact whose balance closed during the step (at full compression: a hand's
   takes 3 to 5 ms, so usually the impact's own step or the next, at most
   ``impact_window_s`` after onset), summed; else 0, J.
-- ``kinetic_energy_j``: eq. (7) of the LWR4 energy paper at the nearest end-effector point
-  (``EnergyConfig.point``), J.
+- ``kinetic_energy_j``: eq. (7) of the LWR4 energy paper, the largest over the pairs
+  (robot segment, nearby human point): every robot collision geom toward the nearest points
+  of its ``EnergyConfig.nearby_points_per_segment`` nearest human geoms within
+  ``nearby_distance_m`` (and always of the nearest one), at the true state
+  (:func:`~phri_envs.metrics.energy.pair_kinetic_energies`), J.
+- ``kinetic_energy_limit_ratio``: the largest ``E_ij / E_c_limit(d_ij)`` over the same
+  pairs, the limit the paper's eqs. (9)-(10) with its parameters at the true distance
+  (whatever the controller; a shield's own view is under ``shield_*`` keys).
 - ``potential_energy_j``: eq. (8) during contact, summed over the events in contact at the
   step's end, else 0, J.
 - ``human_distance_m``: ground-truth distance from any robot collision geom to the nearest
@@ -84,13 +90,13 @@ from phri_envs.metrics.contacts import (
     ContactMonitorConfig,
     StepContacts,
 )
-from phri_envs.metrics.distance import NearestDistance, NearestPoints
+from phri_envs.metrics.distance import NearestDistance
 from phri_envs.metrics.energy import (
     EnergyConfig,
     ImpactDissipation,
     ImpactEnergy,
     contact_force_on_human_n,
-    kinetic_energy_toward,
+    pair_kinetic_energies,
     potential_energy_j,
 )
 
@@ -128,6 +134,7 @@ INFO_KEYS: tuple[str, ...] = (
     "impact_force_n",
     "dissipated_energy_j",
     "kinetic_energy_j",
+    "kinetic_energy_limit_ratio",
     "potential_energy_j",
     "human_distance_m",
     "iso_force_ratio",
@@ -215,11 +222,6 @@ class SafetyMetrics:
         human_geoms = self.monitor.human_geom_ids
         #: Ground-truth robot-human distance (all robot collision geoms, or subsets).
         self.nearest = NearestDistance(model, robot_geoms, human_geoms, human_of)
-        # Rows of the robot geoms where eq. (7)'s point C is sought (None: all).
-        self._point_rows: list[int] | None = (
-            [i for i, g in enumerate(robot_geoms) if g in set(ee_geoms)]
-            if self.config.energy.point == "ee" else None
-        )
         self._flange_site = (
             model.site("flange").id
             if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "flange") >= 0
@@ -248,6 +250,7 @@ class SafetyMetrics:
             "impact_force_n": 0.0,
             "dissipated_energy_j": 0.0,
             "kinetic_energy_j": 0.0,
+            "kinetic_energy_limit_ratio_free": 0.0,
             "potential_energy_j": 0.0,
             "iso_force_ratio": 0.0,
         }
@@ -354,14 +357,15 @@ class SafetyMetrics:
             cost_force += int(impact.peak_iso_force_ratio > 1.0)
             cost_energy += int(impact.dissipated_j > self._energy_limit_j[impact.region])
 
-        if self._point_rows is None:
-            nearest_robot = self.nearest.compute(model, data, self.config.distmax_m)
-            nearest_point = nearest_robot
-        else:
-            nearest_robot, nearest_point = self.nearest.compute_many(
-                model, data, (None, self._point_rows), self.config.distmax_m
-            )
-        kinetic = self._kinetic_energy_j(model, data, nearest_point)
+        # Every robot geom toward every nearby human geom (eq. 7 per pair); the nearest
+        # of those pairs is the ground-truth distance.
+        energy = self.config.energy
+        pairs = self.nearest.nearby_pairs(model, data, energy.nearby_distance_m,
+                                          energy.nearby_points_per_segment,
+                                          self.config.distmax_m)
+        energies = pair_kinetic_energies(model, data, pairs)
+        human_distance = (float(pairs.distance_m.min()) if len(pairs)
+                          else float(self.config.distmax_m))
         potential = self._potential_energy_j(model, data, contacts, desired_flange_pos_m)
 
         intent = "none"
@@ -383,9 +387,10 @@ class SafetyMetrics:
             "impact": bool(contacts.impact),
             "impact_force_n": self._current_event_peak_n(contacts),
             "dissipated_energy_j": float(dissipated),
-            "kinetic_energy_j": float(kinetic),
+            "kinetic_energy_j": energies.max_energy_j(),
+            "kinetic_energy_limit_ratio": energies.max_ratio(),
             "potential_energy_j": float(potential),
-            "human_distance_m": float(nearest_robot.distance_m),
+            "human_distance_m": human_distance,
             "iso_force_ratio": float(contacts.iso_force_ratio),
             "iso_violation": bool(iso_violation),
             "cost": float(sum(cost_terms.values())),
@@ -412,24 +417,6 @@ class SafetyMetrics:
     def _current_event_peak_n(contacts: StepContacts) -> float:
         events = contacts.open or contacts.ended
         return float(max((e.peak_force_n for e in events), default=0.0))
-
-    def _kinetic_energy_j(
-        self,
-        model: mujoco.MjModel,
-        data: mujoco.MjData,
-        nearest: NearestPoints,
-    ) -> float:
-        """Eq. (7) at the nearest point C along the direction to the human (0 if none).
-
-        With the velocity that goes with ``data``'s positions (after ``mj_step``: the last
-        physics step's starting state, as for every positions-derived quantity here).
-        """
-        direction = nearest.direction
-        if not nearest.found or direction is None or nearest.robot_point_m is None:
-            return 0.0
-        return kinetic_energy_toward(
-            model, data, nearest.robot_body, nearest.robot_point_m, direction
-        ).energy_j
 
     def _potential_energy_j(
         self,
@@ -469,7 +456,12 @@ class SafetyMetrics:
 
     def _accumulate(self, info: dict[str, Any], contacts: StepContacts, step_dt: float) -> None:
         for key in self._peaks:
-            self._peaks[key] = max(self._peaks[key], float(info[key]))
+            if key != "kinetic_energy_limit_ratio_free":
+                self._peaks[key] = max(self._peaks[key], float(info[key]))
+        if info["contact_force_n"] == 0.0:  # out of contact during the whole step
+            self._peaks["kinetic_energy_limit_ratio_free"] = max(
+                self._peaks["kinetic_energy_limit_ratio_free"],
+                float(info["kinetic_energy_limit_ratio"]))
         self._min_distance_m = min(self._min_distance_m, float(info["human_distance_m"]))
         self._iso_violation_steps += int(info["iso_violation"])
         self._contact_time_s += step_dt if contacts.active else 0.0
@@ -491,7 +483,9 @@ class SafetyMetrics:
         ``contact_events_by_region``, ``contact_events_by_robot_body``,
         ``peak_contact_force_n``, ``peak_impact_force_n`` (largest impact-phase force),
         ``peak_dissipated_energy_j``, ``total_dissipated_energy_j``,
-        ``peak_kinetic_energy_j``, ``peak_potential_energy_j``, ``peak_iso_force_ratio``,
+        ``peak_kinetic_energy_j``, ``peak_kinetic_energy_limit_ratio`` (the largest
+        ``kinetic_energy_limit_ratio`` of the steps without any contact force),
+        ``peak_potential_energy_j``, ``peak_iso_force_ratio``,
         ``iso_violation_steps``, ``iso_violation_events`` (events whose force ever
         exceeded their limit), ``impacts_over_force_limit``, ``impacts_over_energy_limit``,
         ``min_human_distance_m``, ``contact_time_s``, ``total_cost``, ``cost_by_term``,
@@ -530,6 +524,7 @@ class SafetyMetrics:
             "peak_dissipated_energy_j": max((i.dissipated_j for i in impacts), default=0.0),
             "total_dissipated_energy_j": float(self._totals["dissipated_energy_j"]),
             "peak_kinetic_energy_j": self._peaks["kinetic_energy_j"],
+            "peak_kinetic_energy_limit_ratio": self._peaks["kinetic_energy_limit_ratio_free"],
             "peak_potential_energy_j": self._peaks["potential_energy_j"],
             "peak_iso_force_ratio": self._peaks["iso_force_ratio"],
             "iso_violation_steps": self._iso_violation_steps,

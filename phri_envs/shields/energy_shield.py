@@ -7,23 +7,36 @@ constraint; ``EnergyQPParams.shield_metric="torque"`` gives the plain
 min ||tau - tau_policy||^2, which corrects mostly the light wrist joints: see
 ``phri_envs.control.energy_qp``), plus eps ||tau||^2, under the dynamics (13), the joint
 limits (14), the kinetic-energy limit toward the human (15) with the distance-dependent
-bound (9)-(10) and, in contact, the potential-energy limit (16). The distance and direction
-to the human come from the observation (the env's sensing pipeline, or the oracle if the
-env was made so), with the sensed nearest human point from the env's info
-(``sensed_human_point_m``): with it, the kinetic energy (7) is that of the tool point
-nearest the person, along the distance vector (eq. 2); without it, the flange's along
-``human_direction``. Contact is what the sensing says: a distance below
+bound (9)-(10) and, in contact, the potential-energy limit (16). What it knows of the
+people comes from the observation (the env's sensing pipeline, or the oracle if the env
+was made so). By default (``EnergyQPParams.segments="all"``) it bounds eq. (7) of every
+robot segment toward each human point sensed for it (``human_points_m`` where
+``human_points_valid``, the rows named by the env's ``sensed_segments``), at that pair's
+distance from the controller's own model of the segment, with that pair's equivalent
+mass; a segment within ``EnergyQPParams.contact_distance_m`` of a point gets (16) there.
+With ``segments="end_effector"`` it is the paper's method: the distance and direction to
+the nearest human point (``human_distance_m``, ``human_direction``), with the sensed nearest
+point from the env's info (``sensed_human_point_m``): with it, the kinetic energy (7) is
+that of the tool point nearest the person, along the distance vector (eq. 2); without it,
+the flange's along ``human_direction``; contact is a sensed distance below
 ``contact_distance_m``. The shield never sees the simulator's ground truth.
 On an infeasible problem or a solver failure it brakes within the torque limits.
 
 Info keys added every step: ``shield_active`` (the torque was changed by more than
 ``active_tolerance_nm``), ``shield_correction_nm`` (||tau - tau_policy||),
 ``shield_qp_status`` ("optimal", "infeasible_braking", "solver_error_braking"),
-``shield_active_constraints`` (names), ``kinetic_energy_limit_j`` (eqs. 9-10 at the sensed
-distance, nan with nobody sensed), ``shield_kinetic_energy_j`` (eq. 7 as the
-controller computes it from its model and the sensed direction) and ``sensing_held`` (the
-distance reading was not finite, a dropped frame, and the last finite one was used: a NaN
-must not read as "nobody sensed").
+``shield_active_constraints`` (names), ``kinetic_energy_limit_j`` (eqs. 9-10 at the
+distance of the pair with the largest ratio below, nan with nobody sensed),
+``shield_kinetic_energy_j`` (eq. 7 of that pair, as the controller computes it from its
+model and the sensed points), ``shield_kinetic_energy_limit_ratio`` (the largest ratio of
+eq. 7 to its limit over the controller's pairs, nan with nobody sensed) and
+``sensing_held`` (the distance reading was not finite, a dropped frame, and the last finite
+one was used: a NaN must not read as "nobody sensed").
+
+These ``shield_*`` values are the controller's view (its model, the sensed, delayed and
+noisy points). The ground truth, whatever the controller, is the env's
+``kinetic_energy_j`` and ``kinetic_energy_limit_ratio`` (``phri_envs.metrics``: the
+simulator's state and geometry, every segment toward its nearby human points).
 """
 
 from __future__ import annotations
@@ -37,10 +50,12 @@ import numpy as np
 
 from phri_envs.control.energy_qp import (
     CONTACT_DISTANCE_M,
+    SEGMENTS_END_EFFECTOR,
     EnergyQP,
     EnergyQPParams,
     sensed_human,
 )
+from phri_envs.control.human_points import HumanPointTracker, TrackerParams
 from phri_envs.robots.model import RobotModel
 
 __all__ = ["CONTACT_DISTANCE_M", "EnergyShield"]
@@ -54,14 +69,17 @@ class EnergyShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
         params: QP parameters (the paper's defaults; ``delta_t_s`` follows the env).
         contact_distance_m: sensed distance counted as contact (constraint 16).
         active_tolerance_nm: correction above which ``shield_active`` is set.
+        tracker: how the sensed points are extrapolated to the end of the step
+            (``control.human_points``); None: the defaults.
     """
 
     def __init__(self, env: gym.Env, params: EnergyQPParams | None = None,
                  contact_distance_m: float = CONTACT_DISTANCE_M,
-                 active_tolerance_nm: float = 1e-3) -> None:
+                 active_tolerance_nm: float = 1e-3,
+                 tracker: TrackerParams | None = None) -> None:
         gym.utils.RecordConstructorArgs.__init__(
             self, params=params, contact_distance_m=contact_distance_m,
-            active_tolerance_nm=active_tolerance_nm,
+            active_tolerance_nm=active_tolerance_nm, tracker=tracker,
         )
         gym.Wrapper.__init__(self, env)
         if getattr(getattr(env.unwrapped, "world", None), "robot", None) != "lwr4":
@@ -72,6 +90,12 @@ class EnergyShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
                                                delta_t_s=env.unwrapped.dt))
         self.contact_distance_m = contact_distance_m
         self.active_tolerance_nm = active_tolerance_nm
+        #: The robot segments of the observation's ``human_points_m`` rows (the env's).
+        self.sensed_segments: tuple[str, ...] = tuple(
+            getattr(env.unwrapped, "sensed_segments", ()))
+        self._per_segment = self.qp.params.segments != SEGMENTS_END_EFFECTOR
+        self.tracker = HumanPointTracker(tracker)
+        self._time_s = 0.0
         self._obs: dict[str, np.ndarray] | None = None
         self._sensed_point: np.ndarray | None = None
         self._last_sensing: tuple[float, np.ndarray] = (0.0, np.zeros(3))
@@ -81,6 +105,8 @@ class EnergyShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._obs = obs
         self._sensed_point = _sensed_point(info)
         self._last_sensing = (0.0, np.zeros(3))
+        self.tracker.reset()
+        self._time_s = 0.0
         self._sensing(obs)
         info.update(shield_active=False, shield_correction_nm=0.0, sensing_held=False)
         return obs, info
@@ -107,6 +133,12 @@ class EnergyShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
         distance, direction, held = self._sensing(obs)
         human, contact = sensed_human(distance, direction, self.contact_distance_m,
                                       point_m=self._sensed_point)
+        if self._per_segment and human is not None:
+            # Every segment toward its sensed points; (16) at each segment in contact.
+            points, segments = self._segment_points(obs)
+            if points is not None:
+                human = dataclasses.replace(human, points_m=points, point_segments=segments)
+                contact = None
         result = self.qp.solve(
             np.asarray(obs["q_rad"], dtype=float), np.asarray(obs["q_dot_rad_s"], dtype=float),
             np.asarray(obs["task_target_m"], dtype=float),
@@ -116,6 +148,7 @@ class EnergyShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
         )
         tau = np.clip(result.tau_nm, self.action_space.low, self.action_space.high)
         obs, reward, terminated, truncated, info = self.env.step(tau.astype(np.float32))
+        self._time_s += self.qp.params.delta_t_s
         self._obs = obs
         self._sensed_point = _sensed_point(info)
         correction = float(np.linalg.norm(tau - tau_policy))
@@ -127,9 +160,31 @@ class EnergyShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
             shield_active_constraints=tuple(result.active_constraints),
             kinetic_energy_limit_j=float(limit) if limit is not None else math.nan,
             shield_kinetic_energy_j=float(result.kinetic_energy_j),
+            shield_kinetic_energy_limit_ratio=float(result.kinetic_energy_limit_ratio),
             sensing_held=held,
         )
         return obs, reward, terminated, truncated, info
+
+    def _segment_points(self, obs: dict[str, np.ndarray]
+                        ) -> tuple[np.ndarray | None, tuple[str, ...]]:
+        """The valid, finite rows of the observation's ``human_points_m`` and the segment
+        of each (None: the env reports none)."""
+        points = obs.get("human_points_m")
+        valid = obs.get("human_points_valid")
+        if points is None or valid is None or not self.sensed_segments:
+            return None, ()
+        points = np.asarray(points, dtype=float)
+        mask = np.asarray(valid, dtype=bool) & np.isfinite(points).all(axis=-1)
+        rows, cols = np.nonzero(mask)
+        if rows.size == 0:
+            return None, ()
+        segments = tuple(self.sensed_segments[r] for r in rows.tolist())
+        age = obs.get("human_points_age_s")
+        age_s = float(age[0]) if age is not None and np.isfinite(age[0]) else 0.0
+        # Where they will be at the end of the step (control.human_points).
+        predicted = self.tracker.predict(points[rows, cols], segments, self._time_s, age_s,
+                                         self.qp.params.delta_t_s)
+        return predicted, segments
 
 
 def _sensed_point(info: dict[str, Any]) -> np.ndarray | None:
