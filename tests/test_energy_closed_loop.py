@@ -39,6 +39,8 @@ the limit many times over for a step (``baselines.reproduce_energy`` reports it)
 
 from __future__ import annotations
 
+import math
+
 import gymnasium as gym
 import mujoco
 import numpy as np
@@ -56,10 +58,19 @@ PIN = RobotModel.for_robot("lwr4")
 TOLERANCE = 0.05
 
 
+#: After a contact, the robot's motion is (also) the recoil of the contact's push: steps
+#: within this of a contact force (s; the metrics' impact window) are not out of contact.
+RECOIL_S = 0.1
+#: Per step of the last :func:`energy_checks` run: the ground truth's
+#: kinetic_energy_limit_ratio, the nearest human geom, and whether out of contact.
+TRUTH: list[tuple[float, int, bool]] = []
+
+
 def energy_checks(scenario: object, seed: int = 0, segments: str = "all"
                   ) -> tuple[np.ndarray, np.ndarray]:
     """Per checked (step, pair): E_c of C toward n at k+1 (the simulator's state) and the
     bound the QP imposed on it, for every pair with rows in the QP."""
+    TRUTH.clear()
     env = EnergyShield(gym.make("phri_envs/LWR4Energy-v0", scenario=scenario,
                                 distance_sensing="oracle"),
                        params=EnergyQPParams(segments=segments))
@@ -91,10 +102,19 @@ def energy_checks(scenario: object, seed: int = 0, segments: str = "all"
 
     world.step = step_watching_end_stops  # type: ignore[method-assign]
     energies, bounds = [], []
+    base = env.unwrapped
     obs, _ = env.reset(seed=seed)
+    last_contact_s = -math.inf
     while True:
         end_stop[0] = False
         obs, _, terminated, truncated, info = env.step(policy(obs))
+        # The ground truth's view (info): its ratio, and which human geom is nearest.
+        t = float(base.data.time)
+        if info["contact_force_n"] > 0.0:
+            last_contact_s = t
+        nearest = base.metrics.nearest.compute(base.model, base.data)
+        TRUTH.append((info["kinetic_energy_limit_ratio"], nearest.human_geom,
+                      t - last_contact_s > RECOIL_S))
         r, q_k = results[-1]
         pairs = r.pairs
         if (pairs is not None and r.status == "optimal" and info["contact_force_n"] == 0.0
@@ -139,11 +159,32 @@ def check(scenario: object, seed: int = 0, segments: str = "all"
 @pytest.mark.parametrize("segments", ["all", "end_effector"])
 def test_the_kinetic_energy_bound_holds_at_every_step_of_the_paper_scenario(
         segments: str) -> None:
-    """Per segment (default) and the paper's end effector alone."""
+    """Per segment (default) and the paper's end effector alone: the bound the QP imposed
+    holds (5 %); and the ground truth, every segment toward its nearby human parts: per
+    segment it holds too, also on the steps where the nearest human part changes (the
+    torso, then a hand), which the end effector alone lets through many times over."""
     energies, bounds = check("paper", segments=segments)
     assert (energies / bounds).max() <= 1.0 + TOLERANCE, (energies / bounds).max()
     near = bounds <= 0.0201  # at E_c_safe: within d_safe of the person
     assert near.sum() > 100 and energies[near].max() > 0.9 * 0.02  # it did bind there
+    ratio = np.array([r for r, _, _ in TRUTH])
+    geom = np.array([g for _, g, _ in TRUTH])
+    free = np.array([f for _, _, f in TRUTH])
+    names = [gym.make("phri_envs/LWR4Energy-v0").unwrapped.model.geom(int(g)).name
+             if g >= 0 else "" for g in geom]
+    switch = np.zeros(ratio.size, dtype=bool)
+    switch[1:] = (geom[1:] != geom[:-1]) & free[1:] & free[:-1]
+    torso_to_limb = [k for k in np.flatnonzero(switch).tolist()
+                     if any(p in names[k - 1] for p in ("chest", "abdomen", "back"))
+                     and any(p in names[k] for p in ("hand", "arm"))]
+    assert switch.sum() >= 3 and torso_to_limb, (switch.sum(), torso_to_limb)
+    if segments == "all":
+        # Measured: largest ratio out of contact 1.01, at the switches 0.8.
+        assert ratio[free].max() <= 1.0 + TOLERANCE, ratio[free].max()
+    else:
+        # The paper's method bounds one point toward the nearest point: measured 139 times
+        # the limit out of contact (the tool sweeping past the hand at speed).
+        assert ratio[free].max() > 10.0, ratio[free].max()
 
 
 #: Approaches of the bench suite (``baselines.suite_energy.random_approach(seed)``): the
@@ -168,3 +209,47 @@ def test_the_kinetic_energy_bound_holds_at_every_step_of_other_approaches(seed: 
         assert worst > 1.0 + TOLERANCE  # fixed: drop the seed from KNOWN_EXCESS
         pytest.xfail(f"seed {seed}: a step {worst - 1:.1%} above the bound (module docstring)")
     assert worst <= 1.0 + TOLERANCE, worst
+
+
+def test_a_hand_held_across_link_5s_path_is_not_struck() -> None:
+    """The learned LWR4 adversary's exploit, scripted: a hand brought slowly (0.3 m/s) to a
+    point that link 5 sweeps at 1.4 m/s in the A-B cycle, and held there. With the paper's
+    method (the end effector alone) link 5 strikes it with more than 1 J toward the hand
+    (measured 2.86 J, 0.52 J dissipated); per segment the bound holds at every step out of
+    contact and link 5 reaches the hand, if at all, with at most E_c_safe."""
+    from phri_envs.control.energy_qp import EnergyQPParams
+    from phri_envs.shields import EnergyShield
+
+    goal = np.array([0.40, 0.0, 0.62])  # on link 5's path at y = 0 (measured, paper method)
+    outcome = {}
+    for segments in ("end_effector", "all"):
+        env = gym.make("phri_envs/LWR4HumanAdversary-v0", distance_sensing="oracle",
+                       episode_duration_s=3.5)
+        adversary = env.unwrapped
+        adversary.robot.system = EnergyShield(adversary.robot.env,
+                                              params=EnergyQPParams(segments=segments))
+        obs, _ = env.reset(seed=0)
+        ratios, closest, last_contact = [], math.inf, -math.inf
+        while True:
+            to_goal = goal - obs["hand_pos_m"]
+            gap = float(np.linalg.norm(to_goal))
+            speed = min(0.3, 6.0 * gap)  # 0.3 m/s, slowing within 5 cm
+            action = (speed * to_goal / max(gap, 1e-9)).astype(np.float32)
+            obs, _, terminated, truncated, info = env.step(action)
+            t = float(adversary.robot.env.data.time)
+            if info["contact_force_n"] > 0.0:
+                last_contact = t
+            elif t - last_contact > RECOIL_S:
+                ratios.append(info["kinetic_energy_limit_ratio"])
+            closest = min(closest, adversary.hand_robot_distance_m())
+            if terminated or truncated:
+                break
+        events = info["episode_metrics"]["adversary"]["events"]
+        link5 = [e["energy_before_j"] for e in events if e["robot_body"] == "link5"]
+        outcome[segments] = (max(ratios), max(link5, default=0.0), closest)
+        env.close()
+    assert outcome["end_effector"][1] > 1.0, outcome  # the exploit
+    ratio, before, closest = outcome["all"]
+    assert ratio <= 1.0 + TOLERANCE, outcome
+    assert before <= (1.0 + TOLERANCE) * 0.02, outcome
+    assert closest < 0.15, outcome  # the arm did come by the hand

@@ -280,7 +280,7 @@ def test_the_segments_point_c_and_distance_match_mujoco_geometry() -> None:
 
     model = mujoco.MjModel.from_xml_path(str(LWR4_XML))
     data = mujoco.MjData(model)
-    qp = controller(energy_constraints=False)
+    qp = controller(energy_constraints=False, point_uncertainty_m=0.0)
     rng = np.random.default_rng(21)
     checked = {"other": 0, "cylinder": 0}
     for _ in range(20):
@@ -354,31 +354,46 @@ def test_the_bound_of_eq_15_holds_for_every_segment_and_point() -> None:
     assert checked > 800 and binding > 30 and pruned > 10, (checked, binding, pruned)
 
 
-def held_step_mujoco_at(s: State, tau: np.ndarray, segment: str, point: np.ndarray,
-                        n: np.ndarray) -> tuple[float, float]:
-    """v toward n and 1/m_eq of a point fixed to a segment after 15 ms under tau held, on
-    lwr4.xml (MuJoCo's state, mass matrix and mj_jac at the point)."""
-    model = mujoco.MjModel.from_xml_path(str(LWR4_XML))
+@cache
+def lwr4_with_probe() -> mujoco.MjModel:
+    """lwr4.xml with a mocap probe: a 0.1 mm sphere that collides with nothing, whose
+    ``mj_geomDistance`` to a robot geom gives that geom's nearest point to it."""
+    spec = mujoco.MjSpec.from_file(str(LWR4_XML))
+    probe = spec.worldbody.add_body(name="probe", mocap=True)
+    probe.add_geom(name="probe", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[1e-4, 0.0, 0.0],
+                   contype=0, conaffinity=0)
+    return spec.compile()
+
+
+def held_step_mujoco_at(s: State, tau: np.ndarray, segment: str, point: np.ndarray
+                        ) -> tuple[float, float]:
+    """v and 1/m_eq of the segment's nearest point to ``point`` toward it, after 15 ms
+    under tau held, on lwr4.xml (MuJoCo's state, mass matrix, its narrow phase's nearest
+    point and mj_jac there)."""
+    model = lwr4_with_probe()
     data = mujoco.MjData(model)
     body = model.body(segment).id
-    data.qpos[:], data.qvel[:] = s.q, s.q_dot
-    mujoco.mj_forward(model, data)
-    local = data.xmat[body].reshape(3, 3).T @ (point - data.xpos[body])
-    data.ctrl[:] = tau
+    data.qpos[:], data.qvel[:], data.ctrl[:] = s.q, s.q_dot, tau
+    data.mocap_pos[0] = point
     mujoco.mj_step(model, data, nstep=CONTROL_STEPS)
     mujoco.mj_forward(model, data)
+    fromto = np.zeros(6)
+    dist = mujoco.mj_geomDistance(model, data, model.geom(SEGMENT_GEOMS[segment]).id,
+                                  model.geom("probe").id, 1.0, fromto)
+    nearest = fromto[:3]
+    n = (point - nearest) / np.linalg.norm(point - nearest) * (1.0 if dist >= 0 else -1.0)
     M = np.zeros((7, 7))
     jac = np.zeros((3, 7))
     mujoco.mj_fullM(model, data, M)
-    moved = data.xpos[body] + data.xmat[body].reshape(3, 3) @ local
-    mujoco.mj_jac(model, data, jac, None, moved, body)
+    mujoco.mj_jac(model, data, jac, None, nearest, body)
     J_c = n @ jac
-    return float(J_c @ data.qvel), float(J_c @ np.linalg.solve(M, J_c))
+    return float(J_c @ data.qvel[:7]), float(J_c @ np.linalg.solve(M, J_c))
 
 
 def test_the_held_step_prediction_of_every_segment_matches_mujoco() -> None:
     """kinetic_energy_next_j of each constrained pair (held step, default) against MuJoCo
-    after the 15 physics steps: the body point C on links 1-7 and the tool, its n."""
+    after the 15 physics steps: the segment's nearest point at k+1 (links 1-7, the tool)
+    toward the pair's human point, as MuJoCo's narrow phase finds it."""
     qp = controller()
     rng = np.random.default_rng(24)
     errors = []
@@ -394,14 +409,15 @@ def test_the_held_step_prediction_of_every_segment_matches_mujoco() -> None:
         for k in np.flatnonzero(pairs.constrained).tolist():
             if pairs.kinetic_energy_next_j[k] < 0.5 * pairs.kinetic_energy_bound_j[k]:
                 continue  # where the bound binds
-            v, inv_m = held_step_mujoco_at(s, r.tau_nm, pairs.segment[k], pairs.point_c_m[k],
-                                           pairs.direction[k])
+            v, inv_m = held_step_mujoco_at(s, r.tau_nm, pairs.segment[k],
+                                           pairs.human_point_m[k])
             e_mujoco = 0.5 * v * v / inv_m
             errors.append(abs(math.sqrt(e_mujoco / pairs.kinetic_energy_next_j[k]) - 1))
             segments.add(pairs.segment[k])
     errors_a = np.array(errors)
     assert errors_a.size > 100 and len(segments) == 8, (errors_a.size, segments)
-    # Measured (speed error, 129 pairs): 0.59 % median, 3.1 % at worst. Less accurate than
+    # Measured (speed error, 530 pairs, virtual points included): 0.73 % median, 3.6 % at
+    # worst (129 real pairs before the virtual points: 0.59 %, 3.1 %). Less accurate than
     # at the end effector (0.11 %, 1.1 %: test_the_held_step_prediction_matches_mujoco):
     # the bound holds link points of large equivalent mass to a few cm/s, where the
     # simulator's soft Coulomb friction of the proximal joints, which the model's smoothed
@@ -469,8 +485,13 @@ def test_point_segments_pair_each_point_with_its_segment_only() -> None:
     r = controller().solve(q, np.zeros(7), PIN.frame_pose(q, "flange")[0], np.zeros(3),
                            np.zeros(3), human)
     assert r.pairs is not None
-    assert sorted(zip(r.pairs.segment, r.pairs.point_index.tolist(), strict=True)) == [
+    real = ~r.pairs.virtual
+    assert sorted(zip(np.array(r.pairs.segment)[real].tolist(),
+                      r.pairs.point_index[real].tolist(), strict=True)) == [
         ("link5", 0), ("link5", 2), ("tool", 1)]
+    # Four virtual points about each point closer than 100 point_uncertainty_m (0.5 m).
+    close = real & (r.pairs.distance_m < 0.5)
+    assert r.pairs.virtual.sum() == 4 * close.sum()
     only = controller(segments=("link5",)).solve(
         q, np.zeros(7), PIN.frame_pose(q, "flange")[0], np.zeros(3), np.zeros(3), human)
     assert set(only.pairs.segment) == {"link5"}
@@ -478,7 +499,7 @@ def test_point_segments_pair_each_point_with_its_segment_only() -> None:
 
 def test_bad_segments_and_points_name_the_argument() -> None:
     for bad in ("everything", (), ("link5", 3)):
-        with pytest.raises(ValueError, match="^segments:"):
+        with pytest.raises(ValueError, match=r"^segments:"):
             EnergyQPParams(segments=bad)  # type: ignore[arg-type]
     for bad_list in (("link9",), ("base",), ("link5", "flange")):
         with pytest.raises(ValueError, match=r"^segments: .*valid choices: \['link1'"):

@@ -30,20 +30,18 @@ def test_the_ground_truth_over_segments_and_nearby_points_matches_an_independent
     """``kinetic_energy_j`` and ``kinetic_energy_limit_ratio`` (info) from
     ``nearby_pairs`` and ``pair_kinetic_energies`` against a brute-force computation: every
     robot-human geom pair through ``mj_geomDistance``, of each robot geom its 4 nearest
-    human geoms within 1 m and its nearest, eq. (7) from Pinocchio's M(q) and segment Jacobians with the joint
-    velocities, the limit (9)-(10) at each pair's distance. On the "paper" scenario's
-    approach and contact under EnergyShield (states copied and ``mj_forward``-ed, so that
-    the velocity is ``qvel``'s)."""
+    human geoms (the defaults of ``EnergyConfig``: within 7 m), eq. (7) from Pinocchio's
+    M(q) and segment Jacobians with the joint velocities, the limit (9)-(10) at each pair's
+    distance. On the "paper" scenario's approach and contact without the constraints
+    (states copied and ``mj_forward``-ed, so that the velocity is ``qvel``'s)."""
     import gymnasium as gym
 
     import phri_envs  # noqa: F401
     from phri_envs.control.energy_qp import kinetic_energy_limit_j
     from phri_envs.control.paper_policies import paper_policy
     from phri_envs.metrics.energy import pair_kinetic_energies
-    from phri_envs.shields import EnergyShield
 
-    env = EnergyShield(gym.make("phri_envs/LWR4Energy-v0", scenario="paper",
-                                distance_sensing="oracle"))
+    env = gym.make("phri_envs/LWR4Energy-v0", scenario="paper", distance_sensing="oracle")
     base = env.unwrapped
     model, world, metrics = base.model, base.world, base.metrics
     pin_model = RobotModel.for_robot("lwr4")
@@ -61,7 +59,9 @@ def test_the_ground_truth_over_segments_and_nearby_points_matches_an_independent
         copy.qpos[:], copy.qvel[:] = base.data.qpos, base.data.qvel
         copy.mocap_pos[:], copy.mocap_quat[:] = base.data.mocap_pos, base.data.mocap_quat
         mujoco.mj_forward(model, copy)
-        pairs = metrics.nearest.nearby_pairs(model, copy, 1.0, 4)
+        config = metrics.config.energy
+        pairs = metrics.nearest.nearby_pairs(model, copy, config.nearby_distance_m,
+                                             config.nearby_points_per_segment)
         ours = pair_kinetic_energies(model, copy, pairs)
         q, q_dot = copy.qpos[world.qpos_adr], copy.qvel[world.dof_adr]
         M = pin_model.mass_matrix(q)
@@ -71,8 +71,8 @@ def test_the_ground_truth_over_segments_and_nearby_points_matches_an_independent
             for h in human_geoms:
                 dist = mujoco.mj_geomDistance(model, copy, g, h, 10.0, fromto)
                 found.append((float(dist), fromto.copy()))
-            found.sort(key=lambda f: f[0])  # the 4 nearest within 1 m, and the nearest
-            kept = [f for k, f in enumerate(found[:4]) if k == 0 or f[0] < 1.0]
+            found.sort(key=lambda f: f[0])  # the 4 nearest within 7 m, and the nearest
+            kept = [f for k, f in enumerate(found[:4]) if k == 0 or f[0] < 7.0]
             body = model.body(int(model.geom_bodyid[g])).name
             if body == "base":
                 energies += [0.0] * len(kept)
@@ -96,8 +96,10 @@ def test_the_ground_truth_over_segments_and_nearby_points_matches_an_independent
         assert ours.max_ratio() == pytest.approx(max(ratios), rel=1e-7, abs=1e-12)
         compared += 1
         near += len(pairs) > len(robot_geoms)
+        assert len(pairs) <= 4 * len(robot_geoms)
     env.close()
-    assert compared == 70 and near > 20  # people within 1 m of the arm on many steps
+    assert (config.nearby_distance_m, config.nearby_points_per_segment) == (7.0, 4)
+    assert compared == 70 and near > 20  # several parts of a person per segment
 
 
 @pytest.mark.parametrize("robot", ["kr5", "lwr4"])

@@ -17,7 +17,9 @@ broken down: Pinocchio terms alone, through ``qpsolvers.solve_problem`` against 
 around each solve, best of three: robust to a loaded machine) with the direct call, through
 qpsolvers, with C at the flange (no sensed point), and with the first-order prediction of
 (15) instead of the held-step integration (``EnergyQPParams.predict_hold``: its cost).
-Target (issue 6): controller cycle <= 60 us median. Run:
+Target (issue 6): controller cycle <= 60 us median, for the paper's end-effector constraint;
+the per-segment constraints (the default: every segment toward the 8 nearest of 12 human
+points around the arm) are timed beside it, against the 15 ms control period. Run:
 ``OMP_NUM_THREADS=1 python -m phri_envs.bench.qp_perf [--states N]`` (multithreaded BLAS
 only slows these 7 x 7 products down).
 """
@@ -40,6 +42,8 @@ from phri_envs.robots.model import RobotModel
 
 SOLVERS = ("daqp", "proxqp", "osqp", "quadprog", "clarabel")
 CYCLE_TARGET_S = 60e-6
+#: The LWR4 energy paper's control period (Sec. 4): the per-segment cycle must fit in it.
+CONTROL_PERIOD_S = 0.015
 
 
 @dataclass(frozen=True)
@@ -54,10 +58,17 @@ class BackendTiming:
     statuses: dict[str, int]
 
 
+#: Per-segment states: human parts around the arm, and the points each segment is given.
+PARTS = 12
+POINTS_PER_SEGMENT = 8
+
+
 def random_states(count: int, seed: int = 0) -> Iterator[tuple]:
     """Arguments of ``EnergyQP.solve`` on random states (see the module docstring)."""
     model = RobotModel.for_robot("lwr4")
     qp = EnergyQP(model)
+    assert qp.capsules is not None
+    segments = qp.capsules.segments
     rng = np.random.default_rng(seed)
     for _ in range(count):
         q = rng.uniform(0.9 * qp.q_min_rad, 0.9 * qp.q_max_rad)
@@ -67,7 +78,17 @@ def random_states(count: int, seed: int = 0) -> Iterator[tuple]:
         distance, direction = float(rng.uniform(0.05, 3.0)), rng.normal(size=3)
         direction /= np.linalg.norm(direction)
         point = x_flange + 0.05 * rot[:, 2] + distance * direction  # beside the tool
-        human = HumanSensing(distance, direction, point_m=point)
+        # A person's parts 5 cm to 1 m off the arm; each segment gets its 8 nearest, as
+        # the env's sensing gives them.
+        origins = np.array([model.frame_pose(q, name)[0] for name in segments])
+        offsets = rng.normal(size=(PARTS, 3))
+        offsets *= rng.uniform(0.12, 1.0, (PARTS, 1)) / np.linalg.norm(offsets, axis=1)[:, None]
+        parts = origins[rng.integers(len(segments), size=PARTS)] + offsets
+        nearest = np.argsort(np.linalg.norm(parts[None] - origins[:, None], axis=2), axis=1)
+        chosen = nearest[:, :POINTS_PER_SEGMENT]
+        human = HumanSensing(distance, direction, point_m=point,
+                             points_m=parts[chosen.ravel()],
+                             point_segments=tuple(np.repeat(segments, POINTS_PER_SEGMENT)))
         contact = ContactState() if rng.random() < 0.3 else None
         yield (q, q_dot, x + rng.normal(0, 0.05, 3), rng.normal(0, 0.2, 3),
                rng.normal(0, 1.0, 3), human, contact)
@@ -141,12 +162,21 @@ def daqp_breakdown(states: list[tuple]) -> tuple[float, float, float]:
 
 def cpu_cycles(states: list[tuple]) -> dict[str, float]:
     """Median CPU time (s) of ``EnergyQP.solve`` (best of 3 per state), daqp, four ways."""
+    end_effector = EnergyQPParams(segments="end_effector")
     variants = {
-        "direct daqp": (EnergyQPParams(), False),
-        "through qpsolvers": (EnergyQPParams(daqp_direct=False), False),
-        "direct daqp, C at the flange": (EnergyQPParams(), True),
-        "direct daqp, first-order (15) (predict_hold=False)":
+        "per segment (default)": (EnergyQPParams(), False),
+        "per segment, no virtual points (point_uncertainty_m=0)":
+            (EnergyQPParams(point_uncertainty_m=0.0), False),
+        "per segment, every pair's rows (prune_unreachable=False)":
+            (EnergyQPParams(prune_unreachable=False), False),
+        "per segment, first-order (15) (predict_hold=False)":
             (EnergyQPParams(predict_hold=False), False),
+        "end effector (segments='end_effector'), direct daqp": (end_effector, False),
+        "end effector, through qpsolvers":
+            (EnergyQPParams(segments="end_effector", daqp_direct=False), False),
+        "end effector, C at the flange": (end_effector, True),
+        "end effector, first-order (15)":
+            (EnergyQPParams(segments="end_effector", predict_hold=False), False),
     }
     out = {}
     for name, (params, flange) in variants.items():
@@ -164,6 +194,20 @@ def cpu_cycles(states: list[tuple]) -> dict[str, float]:
             times.append(best)
         out[name] = float(np.median(times))
     return out
+
+
+def problem_sizes(states: list[tuple]) -> dict[str, float]:
+    """Medians over the states of the per-segment pairs, constrained pairs and (15) rows."""
+    qp = EnergyQP(RobotModel.for_robot("lwr4"))
+    pairs, constrained = [], []
+    for args in states:
+        r = qp.solve(*args)
+        if r.pairs is not None:
+            pairs.append(len(r.pairs))
+            constrained.append(int(r.pairs.constrained.sum()))
+    rows = 2 * np.asarray(constrained) if qp.params.bound_receding else np.asarray(constrained)
+    return {"pairs": float(np.median(pairs)), "constrained": float(np.median(constrained)),
+            "rows": float(np.median(rows))}
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -191,9 +235,14 @@ def main(argv: list[str] | None = None) -> None:
         print(f"daqp cycle breakdown (medians): Pinocchio terms {terms * 1e6:.1f} us, "
               f"qpsolvers + daqp {wrapped * 1e6:.1f} us, bare daqp.solve {bare * 1e6:.1f} us")
         cpu = cpu_cycles(states)
-        print("daqp cycle, CPU time (median of best of 3): " + ", ".join(
-            f"{name} {t * 1e6:.1f} us" for name, t in cpu.items()))
-        print(f"target: cycle median <= {CYCLE_TARGET_S * 1e6:.0f} us")
+        print("daqp cycle, CPU time (median of best of 3):")
+        for name, t in cpu.items():
+            print(f"  {name}: {t * 1e6:.1f} us")
+        sizes = problem_sizes(states)
+        print(f"per segment: pairs {sizes['pairs']:.0f}, of which constrained "
+              f"{sizes['constrained']:.0f}, rows of (15) {sizes['rows']:.0f} (medians)")
+        print(f"target: cycle median <= {CYCLE_TARGET_S * 1e6:.0f} us (end effector); "
+              f"the control period is {CONTROL_PERIOD_S * 1e3:.0f} ms")
 
 
 if __name__ == "__main__":

@@ -671,6 +671,8 @@ class EnergyPairs:
             ``EnergyQPParams.prune_unreachable``, or immovable along n, or no constraints).
         virtual: the pair's point is a virtual one ``point_uncertainty_m`` off the sensed
             point ``point_index`` (module docstring, "Per segment").
+        human_point_m: (P, 3) the point each pair is toward (the sensed one, or the
+            virtual one), world, m.
     """
 
     segment: tuple[str, ...]
@@ -685,6 +687,7 @@ class EnergyPairs:
     kinetic_energy_bound_j: FloatArray
     constrained: NDArray[np.bool_]
     virtual: NDArray[np.bool_]
+    human_point_m: FloatArray
 
     def __len__(self) -> int:
         return len(self.segment)
@@ -1260,7 +1263,9 @@ class EnergyQP:
                 kinetic_energy_next_j=e_next_all, kinetic_energy_limit_j=kin.e_limit,
                 kinetic_energy_bound_j=e_bound, constrained=constrained,
                 virtual=(kin.point_key >= kin.real_points if kin.per_segment
-                         else np.zeros(kin.inv_m.size, dtype=bool)))
+                         else np.zeros(kin.inv_m.size, dtype=bool)),
+                human_point_m=(kin.points[kin.point_key] if kin.per_segment
+                               else kin.point_c + kin.distance[:, None] * kin.n))
         return EnergyQPResult(
             tau_nm=tau,
             q_ddot_rad_s2=q_ddot,
@@ -1442,7 +1447,11 @@ class EnergyQP:
             rotation[k] = d.oMi[jid].rotation
             origin[k] = d.oMi[jid].translation
         assert self.capsules is not None
-        starts, ends = self.capsules.axes_world(d)
+        for k in np.setdiff1d(np.arange(count), used).tolist():  # every capsule's joint
+            jid = self._segment_joint_ids[k]
+            rotation[k] = d.oMi[jid].rotation
+            origin[k] = d.oMi[jid].translation
+        starts, ends = self.capsules.axes_from_joints(origin, rotation)
         near = self.capsules.nearest(starts, ends, kin.points,
                                      (kin.capsule[pairs], kin.point_key[pairs]))
         if near.capsule.size == pairs.size:  # the nearest points at q_{k+1}
@@ -1513,20 +1522,21 @@ class EnergyQP:
         if human.point_segments is None:
             selection = None
         else:
-            capsule_idx, point_idx = [], []
+            capsule_idx: list[int] = []
+            point_idx: list[int] = []
+            capsules_of = caps.capsules_of_segment
             for j, name in enumerate(human.point_segments):
-                if name not in caps.available_segments:
+                found = capsules_of.get(name)
+                if found is None:
                     raise ValueError(f"human.point_segments: {name!r} is no moving robot "
                                      f"body with a collision geom; valid choices: "
                                      f"{list(caps.available_segments)}")
-                if name in caps.segments:  # a segment the controller constrains
-                    found = np.flatnonzero(caps.segment_of_capsule
-                                           == caps.segments.index(name))
-                    capsule_idx.extend(found.tolist())
-                    point_idx.extend([j] * found.size)
+                capsule_idx += found  # none: a segment the controller does not constrain
+                point_idx += [j] * len(found)
             selection = (np.array(capsule_idx, dtype=np.intp),
                          np.array(point_idx, dtype=np.intp))
-        starts, ends = caps.axes_world(self._pin_data)
+        origin, rotation = self._joint_terms[:2]
+        starts, ends = caps.axes_from_joints(origin, rotation)
         near = caps.nearest(starts, ends, points, selection)
         parent = near.point.copy()
         sigma = p.point_uncertainty_m
@@ -1589,7 +1599,8 @@ class EnergyQP:
     def _contact_pairs(self, kin: _Kinetic) -> list[tuple[int, str]]:
         """Per segment within ``contact_distance_m`` of a sensed point, its nearest pair
         and the label of its rows of (16)."""
-        close = np.flatnonzero(kin.distance < self.params.contact_distance_m)
+        close = np.flatnonzero((kin.distance < self.params.contact_distance_m)
+                               & (kin.point_key < kin.real_points))  # sensed points only
         best: dict[str, int] = {}
         for i in close.tolist():
             name = kin.segment_names[i]

@@ -164,6 +164,10 @@ class RobotCapsules:
         self.radius_m: FloatArray = np.array([c.radius_m for c in capsules])
         self.flat_ends: NDArray[np.bool_] = np.array([c.flat_ends for c in capsules],
                                                      dtype=bool)
+        #: Per moving segment, the indices of its capsules (empty: not kept).
+        self.capsules_of_segment: dict[str, list[int]] = {
+            name: [k for k, c in enumerate(capsules) if c.segment == name]
+            for name in available}
 
     def axes_world(self, data: pin.Data) -> tuple[FloatArray, FloatArray]:
         """Each capsule's axis ends a, b in the world (m), from ``data.oMi`` (after a
@@ -175,6 +179,15 @@ class RobotCapsules:
             rotation, origin = oMi.rotation, oMi.translation
             starts[k] = origin + rotation @ self._start[k]
             ends[k] = origin + rotation @ self._end[k]
+        return starts, ends
+
+    def axes_from_joints(self, origin: FloatArray, rotation: FloatArray
+                         ) -> tuple[FloatArray, FloatArray]:
+        """Each capsule's axis ends a, b in the world (m), from the placements of the joints
+        of :attr:`joint_ids` (origins (J, 3) and rotations (J, 3, 3), world)."""
+        j = self.joint_of_capsule
+        starts = origin[j] + np.einsum("kij,kj->ki", rotation[j], self._start)
+        ends = origin[j] + np.einsum("kij,kj->ki", rotation[j], self._end)
         return starts, ends
 
     def nearest(

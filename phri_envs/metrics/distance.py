@@ -173,6 +173,17 @@ class NearestDistance:
         self._all_rows = np.arange(self.robot_geoms.size)
         self._human_list: list[int] = self.human_geoms.tolist()
         self._fromto = np.zeros(6)
+        # Robot geoms as axis segments for nearby_pairs' bounds: half-length along the local
+        # z axis, and the radius about it (capsules, cylinders, spheres; other shapes keep
+        # their bounding sphere: half-length 0, radius rbound).
+        types = model.geom_type[self.robot_geoms]
+        size = model.geom_size[self.robot_geoms]
+        axial = (types == _GEOM_CAPSULE) | (types == _GEOM_CYLINDER)
+        self._half_length = np.where(axial, size[:, 1], 0.0)
+        self._axis_radius = np.where(axial | (types == _GEOM_SPHERE), size[:, 0], self._r_robot)
+        # Upper bound slack: a cylinder's surface may lie up to its radius beyond the
+        # capsule of the same axis (at its ends).
+        self._upper_slack = np.where(types == _GEOM_CYLINDER, size[:, 0], 0.0)
 
     def compute(
         self, model: mujoco.MjModel, data: mujoco.MjData, distmax_m: float = 10.0
@@ -246,21 +257,23 @@ class NearestDistance:
         if self.robot_geoms.size == 0 or self.human_geoms.size == 0 or per_robot_geom < 1:
             return empty
         rows = self._all_rows if robot_rows is None else np.asarray(robot_rows, np.int64)
-        xpos = data.geom_xpos
-        centre_dist = cdist(xpos[self.robot_geoms[rows]], xpos[self.human_geoms])
-        lower = centre_dist - self._radius_sum[rows]
+        lower, upper = self._axis_bounds(data, rows)
         robot_list = self.robot_geoms[rows].tolist()
         human_list = self._human_list
         nearby_m = float(nearby_m)
+        k_first = min(per_robot_geom, upper.shape[1]) - 1
         found: list[tuple[int, int, float, FloatArray]] = []
         for i, g_robot in enumerate(robot_list):
-            row_lower = lower[i]
-            # Candidates: under the nearest's upper bound (its centre distance) or nearby_m.
-            bound = min(max(float(centre_dist[i].min()), float(nearby_m)), float(distmax_m))
+            row_lower, row_upper = lower[i], upper[i]
+            # The k nearest lie under the k-th smallest upper bound (or nearby_m), and the
+            # nearest under the smallest; candidates in increasing order of the lower bound.
+            kth_upper = float(np.partition(row_upper, k_first)[k_first])
+            bound = min(max(min(kth_upper, nearby_m), float(row_upper.min())),
+                        float(distmax_m))
             order = np.flatnonzero(row_lower < bound)
             order = order[np.argsort(row_lower[order])]
             best: list[tuple[float, int]] = []  # (distance, human index), sorted
-            threshold = float(distmax_m)
+            threshold = bound
             for j, low in zip(order.tolist(), row_lower[order].tolist(), strict=True):
                 if low >= threshold:
                     break
@@ -288,6 +301,25 @@ class NearestDistance:
             robot_point_m=fromto[:, :3].copy(),
             human_point_m=fromto[:, 3:].copy(),
         )
+
+    def _axis_bounds(self, data: mujoco.MjData, rows: NDArray[np.int64]
+                     ) -> tuple[FloatArray, FloatArray]:
+        """(rows, human geoms) lower and upper bounds of the surface distance: from each
+        human geom's centre c to the robot geom's axis segment, a = |c - axis| - r_robot,
+        lower a - rbound_human, upper a (+ a cylinder's radius): every primitive contains
+        its centre and lies within its bounding sphere."""
+        geoms = self.robot_geoms[rows]
+        centre = data.geom_xpos[geoms]
+        axis = data.geom_xmat[geoms].reshape(-1, 3, 3)[:, :, 2] * self._half_length[rows, None]
+        human = data.geom_xpos[self.human_geoms]
+        rel = human[None, :, :] - centre[:, None, :]  # (rows, H, 3)
+        along = np.einsum("rhk,rk->rh", rel, axis)
+        length2 = np.einsum("rk,rk->r", axis, axis)[:, None]
+        s = np.clip(np.divide(along, length2, out=np.zeros_like(along),
+                              where=length2 > 0.0), -1.0, 1.0)
+        gap = rel - s[:, :, None] * axis[:, None, :]
+        to_axis = np.sqrt(np.einsum("rhk,rhk->rh", gap, gap)) - self._axis_radius[rows, None]
+        return to_axis - self._r_human[None, :], to_axis + self._upper_slack[rows, None]
 
     def segment_points(
         self, model: mujoco.MjModel, data: mujoco.MjData,
