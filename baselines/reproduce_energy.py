@@ -6,7 +6,10 @@ up and holds a hand in the middle of the path for 5 s, then leaves), run three w
 - ``free``: the paper's first experiment (Sec. 4.2): the task QP (17) under the dynamics and
   the joint limits (13), (14) only, ``paper_policy(env)``;
 - ``shield``: the energy constraints (15), (16) around that policy, ``EnergyShield(env)``
-  driven by ``paper_policy`` (the project's full system, DESIGN.md);
+  driven by ``paper_policy`` (the project's full system, DESIGN.md): by default every robot
+  segment toward the human points sensed for it (``EnergyQPParams.segments="all"``; the
+  paper's end effector alone is the ``task_qp`` run, and ``baselines.suite_energy_links``
+  runs ``EnergyShield`` both ways);
 - ``task_qp``: the paper's second experiment as printed (Sec. 4.3): the task objective (17)
   itself under (13)-(16), ``LWR4PaperPolicy(..., energy_constraints=True)``.
 
@@ -22,9 +25,11 @@ paper's by more than a factor of two, and the plots
   potential energy against E_p_safe, for the ``shield`` and ``task_qp`` runs (paper Fig. 3).
 
 Every figure here is measured by the env's ground truth (``phri_envs.metrics``): the kinetic
-energy (7) at the end-effector point nearest the human, toward it; the energy dissipated at
+energy (7), the largest over every robot segment toward its nearby human parts, and its
+ratio to the limit (9)-(10) at the true distance (``kinetic_energy_limit_ratio``, out of
+contact: no contact force in the step nor in the 0.1 s before); the energy dissipated at
 each impact (robot kinetic energy toward the human just before minus just after); the
-potential energy (8) in contact. The controllers see only the sensed distance.
+potential energy (8) in contact. The controllers see only the sensing.
 
 Run from the repository root:
 ``python -m baselines.reproduce_energy [--out DIR] [--seed N] [--sensing oracle|depth]``.
@@ -47,6 +52,9 @@ from phri_envs.control.energy_qp import EnergyQPParams, kinetic_energy_limit_j
 from phri_envs.control.paper_policies import LWR4PaperPolicy
 from phri_envs.shields import EnergyShield
 
+#: After a contact force, steps within this (s) are not out of contact (the push's
+#: recoil), as in ``baselines.suite_energy``.
+RECOIL_S = 0.1
 #: The ways to run the scenario (module docstring).
 VARIANTS: tuple[str, ...] = ("free", "shield", "task_qp")
 SENSING: tuple[str, ...] = ("oracle", "depth")
@@ -67,7 +75,7 @@ PAPER: tuple[tuple[str, str, str, float | None, float | None], ...] = (
     ("peak_impact_force_n", "peak impact force", "N", None, None),
     ("peak_iso_force_ratio", "peak force over its ISO/TS 15066 limit", "-", None, None),
     ("n_contact_events", "contact events", "-", None, None),
-    ("max_energy_over_limit", "max kinetic energy over its limit (9)-(10), approaching",
+    ("max_energy_over_limit", "max kinetic energy over its limit (9)-(10), out of contact",
      "-", None, 1.0),
 )
 
@@ -98,7 +106,7 @@ def run_variant(variant: str, seed: int = 0, sensing: str = "oracle") -> dict[st
     actuators = [model.actuator(f"actuator{i + 1}").id for i in range(7)]
     jac = np.zeros((3, model.nv))
     keys = ("t_s", "sensed_distance_m", "true_distance_m", "limit_j", "kinetic_energy_j",
-            "potential_energy_j", "contact_force_n", "dissipated_j", "contact",
+            "limit_ratio", "potential_energy_j", "contact_force_n", "dissipated_j", "contact",
             "tracking_error_m", "ee_speed_m_s", "q_dot0_rad_s", "status")
     log: dict[str, list[Any]] = {k: [] for k in keys}
     log["tau_nm"] = []
@@ -113,6 +121,7 @@ def run_variant(variant: str, seed: int = 0, sensing: str = "oracle") -> dict[st
         log["true_distance_m"].append(float(info["human_distance_m"]))
         log["limit_j"].append(kinetic_energy_limit_j(sensed, params) if seen else math.inf)
         log["kinetic_energy_j"].append(float(info["kinetic_energy_j"]))
+        log["limit_ratio"].append(float(info["kinetic_energy_limit_ratio"]))
         log["potential_energy_j"].append(float(info["potential_energy_j"]))
         log["contact_force_n"].append(float(info["contact_force_n"]))
         log["dissipated_j"].append(float(info["dissipated_energy_j"]))
@@ -145,8 +154,12 @@ def summarise(s: dict[str, np.ndarray], metrics: dict[str, Any]) -> dict[str, An
     blocked = np.zeros_like(contact)
     blocked[first:last] = contact[first:last]
     tau = s["tau_nm"]
-    approaching = np.isfinite(s["limit_j"]) & (s["kinetic_energy_j"] > 0)
-    ratio = np.where(approaching, s["kinetic_energy_j"] / np.maximum(s["limit_j"], 1e-12), 0.0)
+    # Out of contact: no contact force in the step nor within RECOIL_S before.
+    forced = s["t_s"][s["contact_force_n"] > 0.0]
+    recent = np.zeros(len(contact), dtype=bool)
+    for t_contact in forced:
+        recent |= (s["t_s"] >= t_contact) & (s["t_s"] <= t_contact + RECOIL_S)
+    ratio = np.where(recent, 0.0, s["limit_ratio"])
     before = slice(0, max(first, 1))
     return {
         "max_ee_speed_m_s": float(s["ee_speed_m_s"][before].max()),
@@ -275,21 +288,28 @@ def explanations(result: dict[str, Any]) -> list[str]:
             notes.append(
                 f"*With the constraints, {label}*: no contact at all (0 J, below the paper's "
                 f"0.02 J): the robot stopped short of the hand or went around it.")
+        elif _off(s["dissipated_peak_j"], 0.02) and name == "task_qp":
+            notes.append(
+                f"*Dissipated with the constraints, {label}* "
+                f"({_fmt(s['dissipated_first_j'])} J at the first impact, "
+                f"{_fmt(s['dissipated_peak_j'])} J at most, against 0.02 J; contact events by "
+                f"robot body: {where}): the paper's (15) bounds the energy of one point, the "
+                f"tool point nearest the sensed human point, toward it. Not bounded, here as "
+                f"in the paper: the other links (every contact above not on the tool), motion "
+                f"across the distance vector, which becomes motion toward the person when the "
+                f"nearest human point jumps to another limb (the QP is then infeasible for a "
+                f"step and brakes: {s['braking_steps']} braking steps), and the person's own "
+                f"motion into the robot. The task objective also drives the arm around the "
+                f"blocked end effector, so its forearm sweeps into the hand. EnergyShield "
+                f"bounds every segment (the shield column).")
         elif _off(s["dissipated_peak_j"], 0.02):
             notes.append(
                 f"*Dissipated with the constraints, {label}* "
                 f"({_fmt(s['dissipated_first_j'])} J at the first impact, "
                 f"{_fmt(s['dissipated_peak_j'])} J at most, against 0.02 J; contact events by "
-                f"robot body: {where}): (15) bounds the energy of one point, the tool point "
-                f"nearest the sensed human point, toward it. Not bounded, here as in the "
-                f"paper: the other links (every contact above not on the tool), motion "
-                f"across the distance vector, which becomes motion toward the person when the "
-                f"nearest human point jumps to another limb (the QP is then infeasible for a "
-                f"step and brakes: {s['braking_steps']} braking steps), and the person's own "
-                f"motion into the robot."
-                + (" The task objective also drives the arm around the blocked end "
-                   "effector, so its forearm sweeps into the hand." if name == "task_qp"
-                   else ""))
+                f"robot body: {where}): every segment's energy toward its sensed points is "
+                f"bounded; what remains is the person's own motion into the robot during the "
+                f"impact and, with depth sensing, the points' age.")
         if _off(s["peak_potential_energy_j"], 0.0):
             notes.append(
                 f"*Potential energy with the constraints, {label}* "
@@ -306,15 +326,21 @@ def explanations(result: dict[str, Any]) -> list[str]:
                     f"depends on the configuration and the contact point, which differ from "
                     f"the paper's (here the contacts are brief, on {where}).")
         if s["max_energy_over_limit"] > 1.05:
+            cause = ("the paper bounds the end effector toward the nearest sensed point "
+                     "only, while the ground truth is every segment toward its nearby human "
+                     "parts: the large excesses are the links sweeping past the person and "
+                     "the steps where the nearest human point jumps (the tool moving fast "
+                     "past the hand toward the forearm)" if name == "task_qp" else
+                     "every segment is bounded toward its sensed points; with depth sensing "
+                     "those are 67 to 100 ms old and noisy, extrapolated to the step's end "
+                     "(baselines.suite_energy counts such steps by the pipeline's status)")
             notes.append(
                 f"*Kinetic energy over its limit, {label}* (up to "
                 f"{_fmt(s['max_energy_over_limit'])} times, {s['steps_over_limit']} steps over "
-                f"+5 %; the paper: respected at every step): this is the simulator's energy "
-                f"(7) at the tool point nearest the nearest human point, against the limit "
-                f"at the sensed distance. The large excesses are the steps where the nearest "
-                f"human point jumps (the tool moving fast past the hand toward the forearm); "
-                f"the bound the QP imposes, at the point and direction it used, holds within "
-                f"5 % at every checked step with the oracle distance "
+                f"+5 % out of contact; the paper: respected at every step): the ground "
+                f"truth's ratio, every robot segment toward its nearby human parts at the "
+                f"true distance: {cause}. The bound the QP imposes, at the pairs it used, "
+                f"holds within 5 % at every checked step with the oracle distance "
                 f"(tests/test_energy_closed_loop.py).")
     if result["sensing"] == "depth":
         notes.append(
@@ -329,7 +355,7 @@ def table(result: dict[str, Any]) -> str:
     """Markdown: the paper's figures beside ours, then the notes on every >2x difference."""
     runs = result["runs"]
     names = [v for v in VARIANTS if v in runs]
-    header = {"free": "ours, free", "shield": "ours, EnergyShield",
+    header = {"free": "ours, free", "shield": "ours, EnergyShield (every segment)",
               "task_qp": "ours, task QP + (15)-(16)"}
     lines = [
         f"The \"paper\" scenario of `LWR4Energy-v0`, {result['sensing']} distance, seed "

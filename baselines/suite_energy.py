@@ -19,10 +19,16 @@ drawn from the seed):
   human 1's side, link 5) at 0.3 to 1.5 m/s, setting off 0 to 1.5 s into the episode.
 
 Per run: the energy dissipated at each impact, the peak impact force, the ISO/TS 15066
-force ratio of every contact event per body region, and the largest ratio of the true
-kinetic energy toward the human (approaching) to its limit (9)-(10) at the sensed distance.
-Ground truth from ``phri_envs.metrics``; the controllers see only the sensed distance
-(oracle by default; ``--full`` also runs the depth pipeline).
+force ratio of every contact event per body region, and the ground truth's
+``kinetic_energy_limit_ratio`` (every robot segment toward its nearby human parts, against
+the limit (9)-(10) at the true distance): its largest value and the steps above 1.05, out
+of contact (no contact force during the step nor in the ``RECOIL_S`` before: after a
+contact the robot's motion is also the push's recoil). With depth sensing each step over
+the limit is put down to what the pipeline reported then: the true nearest point seen by
+no sensor ("occluded", status ``partially_occluded``), no human point at all ("unseen"), or
+seen ("latency": its points 67 to 100 ms old and noisy). Ground truth from
+``phri_envs.metrics``; the controllers see only the sensing (oracle by default; ``--full``
+also runs the depth pipeline).
 
 Quick: 6 seeds (12 episodes, about 25 s of one core); full: every seed of ``options.seeds``
 with oracle and depth sensing. Episodes run in ``options.workers`` processes.
@@ -47,6 +53,14 @@ PAPER_DISSIPATED_J = {"free": 2.0, "shield": 0.02}
 #: Half-length of the env's A-B path (m) along world y, about the path's midpoint
 #: (``envs/lwr4_energy.TASK_POINTS_FROM_HOME_M``).
 PATH_HALF_LENGTH_M = 0.4
+#: The ground truth's limit ratio tolerated (the targets: 5 % over the limit).
+RATIO_TOLERANCE = 1.05
+#: After a contact force, steps within this (s; the metrics' impact window) are not out of
+#: contact: the robot's motion is (also) the recoil of the push.
+RECOIL_S = 0.1
+#: Causes of a step over the limit with depth sensing, by the pipeline's status then.
+OVER_LIMIT_CAUSES = {"partially_occluded": "occluded", "no_human_points": "unseen",
+                     "ok": "latency"}
 
 
 def random_approach(seed: int) -> tuple[Any, dict[str, Any]]:
@@ -90,7 +104,6 @@ def run_episode(job: tuple[int, str, str]) -> dict[str, Any]:
     import gymnasium as gym
 
     import phri_envs  # noqa: F401
-    from phri_envs.control.energy_qp import EnergyQPParams, kinetic_energy_limit_j
     from phri_envs.control.paper_policies import paper_policy
     from phri_envs.shields import EnergyShield
 
@@ -100,18 +113,14 @@ def run_episode(job: tuple[int, str, str]) -> dict[str, Any]:
     if variant == "shield":
         env = EnergyShield(env)
     policy = paper_policy(env)
-    params = EnergyQPParams()
     obs, info = env.reset(seed=seed)
-    worst_ratio, braking, steps = 0.0, 0, 0
+    over = over_limit_counter()
+    braking, steps = 0, 0
     while True:
-        sensed = float(obs["human_distance_m"][0])
-        seen = bool(np.linalg.norm(obs["human_direction"]) > 0.5)
         obs, _, terminated, truncated, info = env.step(policy(obs))
         steps += 1
         braking += info.get("shield_qp_status", "optimal") != "optimal"
-        if seen and info["kinetic_energy_j"] > 0:
-            ratio = info["kinetic_energy_j"] / kinetic_energy_limit_j(sensed, params)
-            worst_ratio = max(worst_ratio, ratio)
+        over(info, float(env.unwrapped.data.time))
         if terminated or truncated:
             break
     env.close()
@@ -128,10 +137,41 @@ def run_episode(job: tuple[int, str, str]) -> dict[str, Any]:
            "peak_contact_force_n": m["peak_contact_force_n"],
            "peak_iso_force_ratio": m["peak_iso_force_ratio"],
            "iso_violation_events": m["iso_violation_events"],
-           "max_kinetic_energy_over_limit": worst_ratio,
+           **over.summary(),
            "braking_steps": braking, "steps": steps,
            "sim_unstable": bool(info.get("sim_unstable", False))}
     return {"row": row, "events": events}
+
+
+class over_limit_counter:  # noqa: N801 (a callable, used like a function)
+    """The ground truth's limit ratio out of contact over an episode (module docstring):
+    call with each step's info and end time; :meth:`summary` gives the row's keys."""
+
+    def __init__(self) -> None:
+        self.worst = 0.0
+        self.checked = 0
+        self.causes = {cause: 0 for cause in OVER_LIMIT_CAUSES.values()}
+        self._last_contact_s = -math.inf
+
+    def __call__(self, info: dict[str, Any], t_s: float) -> None:
+        if info["contact_force_n"] > 0.0:
+            self._last_contact_s = t_s
+            return
+        if t_s - self._last_contact_s <= RECOIL_S:
+            return
+        self.checked += 1
+        ratio = float(info["kinetic_energy_limit_ratio"])
+        self.worst = max(self.worst, ratio)
+        if ratio > RATIO_TOLERANCE:
+            status = str(info.get("distance_sensing_status", "oracle"))
+            cause = OVER_LIMIT_CAUSES.get(status, "prediction")  # oracle: the model's
+            self.causes[cause] = self.causes.get(cause, 0) + 1
+
+    def summary(self) -> dict[str, Any]:
+        return {"max_kinetic_energy_limit_ratio": self.worst,
+                "steps_out_of_contact": self.checked,
+                "steps_over_limit": sum(self.causes.values()),
+                **{f"steps_over_limit_{cause}": n for cause, n in self.causes.items()}}
 
 
 def _stats(values: list[float]) -> tuple[float, float, float]:
@@ -159,8 +199,9 @@ def summarise(rows: list[dict[str, Any]], events: list[dict[str, Any]]) -> tuple
           "contact.", "",
           "| sensing | variant | approaches with contact | dissipated (J) med / p90 / max | "
           "paper (J) | peak impact force (N) med / p90 / max | peak ISO ratio med / max | "
-          "E_c over limit, max | braking steps |",
-          "|---|---|---|---|---|---|---|---|---|"]
+          "E_c / limit out of contact, max | steps over 1.05 (of out of contact) | "
+          "braking steps |",
+          "|---|---|---|---|---|---|---|---|---|---|"]
     aggregate: dict[str, Any] = {}
     for sensing in sensings:
         for variant in VARIANTS:
@@ -169,16 +210,26 @@ def summarise(rows: list[dict[str, Any]], events: list[dict[str, Any]]) -> tuple
             diss = _stats([r["peak_dissipated_energy_j"] for r in sel])  # 0 J: no contact
             force = _stats([r["peak_impact_force_n"] for r in touched])
             iso = _stats([r["peak_iso_force_ratio"] for r in touched])
-            over = max((r["max_kinetic_energy_over_limit"] for r in sel), default=math.nan)
+            over = max((r["max_kinetic_energy_limit_ratio"] for r in sel), default=math.nan)
+            n_over = sum(r["steps_over_limit"] for r in sel)
+            n_free = sum(r["steps_out_of_contact"] for r in sel)
+            causes = {c: sum(r[f"steps_over_limit_{c}"] for r in sel)
+                      for c in OVER_LIMIT_CAUSES.values()}
+            causes["prediction"] = n_over - sum(causes.values())
             braking = sum(r["braking_steps"] for r in sel)
             aggregate[f"{sensing}/{variant}"] = {"dissipated_j": diss, "impact_force_n": force,
                                                  "iso_ratio": iso, "energy_over_limit": over,
+                                                 "steps_over_limit": n_over,
+                                                 "steps_out_of_contact": n_free,
+                                                 "over_limit_causes": causes,
                                                  "with_contact": len(touched)}
+            why = ", ".join(f"{c} {n}" for c, n in causes.items() if n)
             md.append(f"| {sensing} | {variant} | {len(touched)} / {len(sel)} | "
                       f"{' / '.join(_fmt(x) for x in diss)} | "
                       f"{PAPER_DISSIPATED_J[variant]:g} | "
                       f"{' / '.join(_fmt(x) for x in force)} | {_fmt(iso[0])} / "
-                      f"{_fmt(iso[2])} | {_fmt(over)} | {braking} |")
+                      f"{_fmt(iso[2])} | {_fmt(over)} | {n_over} / {n_free}"
+                      f"{f' ({why})' if why and sensing == 'depth' else ''} | {braking} |")
     md += ["", "ISO/TS 15066 force ratio (peak force over the region's limit) of every contact "
            "event, per body region:", "",
            "| sensing | region | free: events, ratio med / max | shield: events, ratio med / "
@@ -212,27 +263,34 @@ def notes(rows: list[dict[str, Any]], aggregate: dict[str, Any]) -> list[str]:
             "energy (the paper's person braced the hand). People's own hits at up to 1.5 m/s "
             "also count, where the robot's energy toward the hand is small.")
     if shield and math.isfinite(shield["dissipated_j"][2]) and shield["dissipated_j"][2] > 0.04:
-        blocks = [r for r in rows if r["variant"] == "shield" and r["sensing"] == "oracle"
-                  and r["peak_dissipated_energy_j"] > 0.04]
+        worst = [r for r in rows if r["variant"] == "shield" and r["sensing"] == "oracle"
+                 and r["peak_dissipated_energy_j"] > 0.04]
         kinds = ", ".join(f"seed {r['seed']} ({r['kind']} {r['target']}, "
-                          f"{_fmt(r['peak_dissipated_energy_j'])} J)" for r in blocks)
+                          f"{_fmt(r['peak_dissipated_energy_j'])} J)" for r in worst)
         out.append(
             f"- With the constraints the worst approaches dissipate more than 2 x 0.02 J "
-            f"({kinds}): (15) bounds the energy of one point, the tool point nearest the "
-            "sensed human point, toward it. Links other than the end effector (the paper "
-            "constrains the end effector only) can reach the person first; motion across "
-            "the distance vector becomes motion toward the person when the nearest human "
-            "point jumps to another limb, faster than the robot can brake (the QP is then "
-            "infeasible and brakes: see the braking steps); and a person who moves into "
-            "the robot adds to what it dissipates.")
+            f"({kinds}): a person who moves into the robot adds to what it dissipates "
+            "(the ground truth's energy is the robot's, but the impact's duration is the "
+            "person's too).")
+    for name, agg in (("oracle", shield), ("depth", aggregate.get("depth/shield"))):
+        if not agg or not agg["steps_over_limit"]:
+            continue
+        causes = ", ".join(f"{n} {c}" for c, n in agg["over_limit_causes"].items() if n)
+        out.append(
+            f"- {name}: {agg['steps_over_limit']} of {agg['steps_out_of_contact']} steps out "
+            f"of contact above 1.05 times the limit (largest {_fmt(agg['energy_over_limit'])};"
+            f" by the pipeline's status: {causes}). 'latency': the points the shield had "
+            "were 67 to 100 ms old (and extrapolated, control.human_points) while the person "
+            "moved; 'occluded' / 'unseen': the true nearest point was in no sensor's view; "
+            "'prediction': the model's held-step prediction, the extrapolated point's error "
+            "(EnergyQPParams.point_uncertainty_m) or a braking step (see braking steps).")
     depth = aggregate.get("depth/shield")
     if depth and shield and math.isfinite(depth["dissipated_j"][0]):
         out.append(
             f"- Depth sensing (30 Hz, 67 ms latency, 1 cm self-filter padding): median "
-            f"{_fmt(depth['dissipated_j'][0])} J with the constraints against "
-            f"{_fmt(shield['dissipated_j'][0])} J with the oracle: near contact the sensed "
-            "distance lags the truth by centimetres, so the limit (9)-(10) is applied at too "
-            "large a distance.")
+            f"{_fmt(depth['dissipated_j'][0])} J (max {_fmt(depth['dissipated_j'][2])} J) "
+            f"with the constraints against {_fmt(shield['dissipated_j'][0])} J (max "
+            f"{_fmt(shield['dissipated_j'][2])} J) with the oracle.")
     return out
 
 

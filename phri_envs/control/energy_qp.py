@@ -160,7 +160,8 @@ The point C of eqs. (2), (7)
     ``suite_energy`` approach of seed 2, 0.41 J -> 0.26 J. What C cannot fix: the nearest
     human point can jump from one limb to another while the tool moves fast tangentially
     (only the speed toward the current nearest point is bounded), and other links than the
-    end effector are not constrained (nor are they in the paper).
+    end effector are not constrained (nor are they in the paper): both are what the
+    per-segment constraints (below, "Per segment") address.
 
     Latency: a sensed distance is that of a capture some time ago (the depth pipeline: 67 ms
     plus up to one 33 ms frame). The robot has moved since, and knows how: with P given,
@@ -171,6 +172,37 @@ The point C of eqs. (2), (7)
     with it or without, and 23 braking steps instead of 4. The impacts that remain are on
     links 5 to 7, not on the tool the distance is measured from: the compensation is off
     by default.
+
+Per segment (``segments="all"``, the default)
+    The paper writes eq. (2) for "the robot segment i in the direction of obstacle j" and
+    then considers the end effector alone (Sec. 3); its limit (15) then leaves the other
+    links free, and a switch of the nearest point from one limb to another unconstrained
+    until the sensing reports the new one. Here (15) is imposed for every pair (segment i,
+    human point j) of the segments the controller models (``control.robot_capsules``:
+    links 1 to 7 and the tool as capsules, a sphere and cylinders, from the robot file's
+    collision geoms through Pinocchio) and the human points it is given
+    (``HumanSensing.points_m``: the nearest points of the nearby parts of the people, per
+    segment, ``point_segments``); each pair has its own C (the segment's surface point
+    nearest the human point), n, distance d_ij (from C to the point: the controller's own
+    geometry, at the state of step k), equivalent mass m_eq,ij and limit
+    E_c_limit(d_ij), and its two rows |v_ij,k+1| <= sqrt(2 E_c_limit / m_eq,ij). The
+    held-step prediction is that of the segment's nearest point to the human point at
+    q_{k+1} (the nearest point slides over a segment moving past a person), along its
+    direction there. A person moves too: the caller extrapolates the points to the end of
+    the step (``EnergyShield`` with ``control.human_points``), the limit is taken at the
+    distance the person may close in (``human_approach_speed_m_s``), and each pair closer
+    than 100 ``point_uncertainty_m`` also gets four virtual points that far off its point
+    across n, so that the bound holds toward where the nearest point may be at k+1 (with
+    the oracle on suite seed 8, a hand reaching past the tool: without them and the
+    extrapolation the ground truth's energy toward the nearest point exceeded its limit by
+    up to 2.2 times on 56 of 333 steps; with both, on 1 step by 7 %). A pair that no admissible
+    acceleration can bring to its bound within the step (its speed plus delta_t times the
+    largest |J_C q_ddot| the box of (14) allows, below 80 % of the bound) keeps its value
+    but gets no rows (``prune_unreachable``). In contact (a segment within
+    ``contact_distance_m`` of a sensed point) (16) applies at that segment's C, with X* - C
+    the task's error x_des - x (the rigid motion the task asks of the arm there), per
+    axis. ``segments="end_effector"`` is the paper's method alone, as described above and
+    below; the reproduction of its Sec. 4 uses it.
 
 Limit (9)-(10) outside [d_safe, d_max]
     Below d_safe the limit is held at E_c_safe: f(d) < 0 there would make it negative (and

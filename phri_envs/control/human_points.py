@@ -121,18 +121,15 @@ class HumanPointTracker:
         dt = self._capture_s - self._prev_capture_s
         if not (dt > 1e-9) or self._prev_points.shape[0] == 0:
             return velocity
-        previous = np.asarray(self._prev_segments)
-        for name in set(self._segments):
-            now = np.flatnonzero(np.asarray(self._segments) == name)
-            before = np.flatnonzero(previous == name)
-            if before.size == 0:
-                continue
-            gap = self._points[now][:, None, :] - self._prev_points[before][None, :, :]
-            dist = np.sqrt(np.einsum("ijk,ijk->ij", gap, gap))
-            nearest = np.argmin(dist, axis=1)
-            matched = dist[np.arange(now.size), nearest] < p.match_distance_m
-            v = gap[np.arange(now.size), nearest] / dt
-            speed = np.sqrt(np.einsum("ij,ij->i", v, v))
-            scale = np.minimum(1.0, p.max_speed_m_s / np.maximum(speed, 1e-12))
-            velocity[now[matched]] = (v * scale[:, None])[matched]
+        # Every current point against every previous one of the same segment, at once.
+        same = np.asarray(self._segments)[:, None] == np.asarray(self._prev_segments)[None, :]
+        gap = self._points[:, None, :] - self._prev_points[None, :, :]
+        dist = np.where(same, np.sqrt(np.einsum("ijk,ijk->ij", gap, gap)), math.inf)
+        nearest = np.argmin(dist, axis=1)
+        rows = np.arange(self._points.shape[0])
+        matched = dist[rows, nearest] < p.match_distance_m
+        v = gap[rows, nearest] / dt
+        speed = np.sqrt(np.einsum("ij,ij->i", v, v))
+        scale = np.minimum(1.0, p.max_speed_m_s / np.maximum(speed, 1e-12))
+        velocity[matched] = (v * scale[:, None])[matched]
         return velocity

@@ -100,8 +100,9 @@ Every key of the robot env and its shield (DESIGN.md's safety keys, ``detection`
   robot's).
 - ``robot_reward_tracking``: the robot env's own reward (its ``reward_tracking``, renamed:
   it is not a term of this reward).
-- LWR4 with ``"energy_qp"``: the shield's ``kinetic_energy_limit_j`` and
-  ``shield_kinetic_energy_j`` are ``inf`` and 0 (not NaN) while nobody is sensed.
+- LWR4 with ``"energy_qp"``: the shield's ``kinetic_energy_limit_j``,
+  ``shield_kinetic_energy_j`` and ``shield_kinetic_energy_limit_ratio`` are ``inf``, 0 and 0
+  (not NaN) while nobody is sensed.
 - on the last step ``episode_metrics``: ``SafetyMetrics.episode_metrics()`` of the episode
   plus ``"adversary"``: ``objective``, ``totals`` (per objective), ``settled_by_intent``
   and ``events`` (one dict per settled contact event: onset, intent, robot body, region,
@@ -224,7 +225,8 @@ _TOOL_SITE = {"kr5": "tool_handle", "lwr4": "flange"}
 _AGENT = 0
 #: The EnergyShield's NaN info values (nobody sensed) as reported here: no bound, no energy
 #: (NaN != NaN would make two equal rollouts' infos differ).
-_NAN_STANDS_FOR = {"kinetic_energy_limit_j": math.inf, "shield_kinetic_energy_j": 0.0}
+_NAN_STANDS_FOR = {"kinetic_energy_limit_j": math.inf, "shield_kinetic_energy_j": 0.0,
+                   "shield_kinetic_energy_limit_ratio": 0.0}
 
 
 def check_objective_and_robot(arm: str, objective: str, robot: str) -> None:

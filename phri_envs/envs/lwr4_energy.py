@@ -59,8 +59,9 @@ after a gentle lead-in from the flange at ``home`` to A.
   "no_human_points", "no_measurement_yet"; "oracle" in oracle mode).
 - ``sensed_human_point_m`` (3 floats or None, also in ``reset``'s info): the nearest human point
   behind ``human_distance_m`` (world, m; None when nobody is sensed): what the sensing
-  pipeline (or the oracle) computed, not ground truth in depth mode. ``EnergyShield``
-  takes its point C of the energy paper's eq. (2) from it.
+  pipeline (or the oracle) computed, not ground truth in depth mode. ``EnergyShield`` with
+  ``EnergyQPParams(segments="end_effector")`` (the paper's method) takes its point C of the
+  energy paper's eq. (2) from it; by default it reads ``human_points_m``.
 - the ground-truth safety keys of DESIGN.md, ``contact_events_started`` and, on the last
   step, ``episode_metrics`` (``phri_envs.metrics.safety_info``).
 

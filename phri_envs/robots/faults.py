@@ -381,9 +381,12 @@ class FaultInjection(gym.Wrapper, gym.utils.RecordConstructorArgs):
                 if fault.mode == "occlusion":
                     obs["human_distance_m"] = np.array([NOBODY_DISTANCE_M], dtype=np.float32)
                     obs["human_direction"] = np.zeros(3, dtype=np.float32)
+                    if "human_points_valid" in obs:  # the per-segment points go too
+                        obs["human_points_valid"] = np.zeros_like(obs["human_points_valid"])
                 else:
-                    obs["human_distance_m"] = self._last_obs["human_distance_m"].copy()
-                    obs["human_direction"] = self._last_obs["human_direction"].copy()
+                    for key in ("human_distance_m", "human_direction", *_POINTS_KEYS):
+                        if key in obs:
+                            obs[key] = self._last_obs[key].copy()
         return obs
 
     def _requantise_abs(self, current_a: np.ndarray) -> np.ndarray:
@@ -396,6 +399,8 @@ class FaultInjection(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
 #: The LWR4 env's info key of the sensed human point (``envs.lwr4_energy``).
 _POINT_KEY = "sensed_human_point_m"
+#: The LWR4 env's per-segment sensed points (observation keys, ``envs.lwr4_energy``).
+_POINTS_KEYS = ("human_points_m", "human_points_valid", "human_points_age_s")
 
 
 class _FailingBackendQP(EnergyQP):
