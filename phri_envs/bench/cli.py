@@ -12,11 +12,15 @@ Usage (from anywhere, once installed; ``make bench`` runs the quick default)::
     phri-bench --suite paper --suite perf   # just these
     phri-bench --full --seeds 0-19 --workers 2 --out out/bench-full
     phri-bench --list                       # the suites and whether they are available
+    phri-bench --backend ray --workers 8    # episodes as Ray tasks (local instance)
+    phri-bench --backend ray --address auto # ... on a running Ray cluster
 
 Output folder (``--out``, default ``out/bench``): ``<suite>.csv`` (the suite's rows),
-``<suite>.json`` (rows, data, figures, timing, options), the suite's PNG figures under
-``<suite>/``, and ``summary.md``: the run's command, date, machine and git commit, a status
-table, then every suite's Markdown section with its figures.
+``<suite>.json`` (rows, data, figures, timing, options and ``provenance``: the versions of
+Python, this package and every dependency that shapes the numbers, the CPU architecture and
+the git commit the run started from; ``phri_envs.bench.provenance``), the suite's PNG figures
+under ``<suite>/``, and ``summary.md``: the run's command, date, machine, versions and git
+commit, a status table, then every suite's Markdown section with its figures.
 
 Exit status: 0 when every selected suite ran; 1 when a suite raised (the others still run;
 the traceback goes to stderr and the summary) or a suite named with ``--suite`` is
@@ -27,6 +31,7 @@ and the valid values.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import dataclasses
 import datetime as _dt
@@ -37,18 +42,18 @@ import os
 import pkgutil
 import platform
 import resource
-import subprocess
 import sys
 import time
 import traceback
 from pathlib import Path
 from typing import Any
 
+from phri_envs.bench import provenance
 from phri_envs.bench.suite import SuiteOptions, SuiteResult
 
 #: The suites the project defines, in the order they run and appear in the summary.
 KNOWN_SUITES: tuple[str, ...] = ("paper", "detection", "energy", "energy_links", "perf", "faults",
-                                 "adversary")
+                                 "adversary", "redteam")
 #: Package that holds the suite modules.
 SUITE_PACKAGE = "baselines"
 #: Default episode seeds: quick and ``--full``.
@@ -141,20 +146,14 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--out", type=Path, default=Path("out/bench"), metavar="DIR",
                         help="output folder (default: out/bench)")
     parser.add_argument("--list", action="store_true", help="list the suites and exit")
+    parser.add_argument("--backend", choices=("local", "ray"), default="local",
+                        help="where the suites' episodes run: local (a process pool, the "
+                             "default) or ray (Ray tasks: a local Ray instance of --workers "
+                             "CPUs, or the cluster at --address)")
+    parser.add_argument("--address", default=None, metavar="ADDR",
+                        help="with --backend ray: a running Ray cluster (auto, host:port, "
+                             "ray://host:port; default RAY_ADDRESS, else a local instance)")
     return parser
-
-
-def _git_commit() -> str:
-    root = Path(__file__).resolve().parents[2]
-    try:
-        out = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
-                             text=True, timeout=10, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain",
-                                "--untracked-files=no"], capture_output=True, text=True,
-                               timeout=10, check=True).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-    return out + (" (uncommitted changes)" if dirty else "")
 
 
 def _jsonable(value: Any) -> Any:
@@ -233,8 +232,12 @@ def _figure_md(figure: Path, out: Path) -> str:
 
 
 def write_outputs(outcomes: list[SuiteOutcome], options: SuiteOptions, out: Path,
-                  argv: list[str], total_wall_s: float) -> Path:
-    """The per-suite CSV and JSON files and ``summary.md``; returns the summary's path."""
+                  argv: list[str], total_wall_s: float, commit: str | None = None) -> Path:
+    """The per-suite CSV and JSON files and ``summary.md``; returns the summary's path.
+
+    ``commit``: the git commit the run started from (default: taken now).
+    """
+    made_by = provenance.record(commit)
     for o in outcomes:
         if o.result is None:
             continue
@@ -246,6 +249,7 @@ def write_outputs(outcomes: list[SuiteOutcome], options: SuiteOptions, out: Path
             "summary_md": r.summary_md, "wall_s": o.wall_s, "cpu_s": o.cpu_s,
             "options": {"quick": options.quick, "seeds": list(options.seeds),
                         "workers": options.workers},
+            "provenance": made_by,
         }
         (out / f"{o.name}.json").write_text(
             json.dumps(_jsonable(payload), indent=1, allow_nan=False) + "\n")
@@ -258,7 +262,8 @@ def write_outputs(outcomes: list[SuiteOutcome], options: SuiteOptions, out: Path
         f"- date: {_dt.datetime.now(_dt.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}",
         f"- machine: {platform.machine()}, {os.cpu_count()} CPUs, Python "
         f"{platform.python_version()}, {platform.system()} {platform.release()}",
-        f"- git commit: {_git_commit()}",
+        f"- versions: {provenance.describe(made_by)}",
+        f"- git commit: {made_by['git_commit']}",
         f"- total wall time: {total_wall_s:.1f} s; CPU time {sum(o.cpu_s for o in outcomes):.1f} s "
         "(this process and its workers; on a loaded machine compare this, not the wall time)",
         "",
@@ -316,11 +321,28 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(str(error))
     workers = args.workers if args.workers is not None else max(1, min(os.cpu_count() or 1, 2))
     out: Path = args.out
+    commit = provenance.git_commit()  # before the run writes anything (--out may be tracked)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         parser.error(f"--out: cannot create {str(out)!r}: {error.strerror}")
 
+    from phri_envs.bench.parallel import use_backend
+
+    if args.address is not None and args.backend != "ray":
+        parser.error("--address: only with --backend ray")
+    stack = contextlib.ExitStack()
+    try:
+        stack.enter_context(use_backend(args.backend, args.address, workers))
+    except ValueError as error:  # Ray missing or the address unreachable
+        parser.error(f"--{error}")
+    with stack:
+        return _run_suites(args, selected, available, seeds, workers, out, argv)
+
+
+def _run_suites(args: argparse.Namespace, selected: list[str], available: list[str],
+                seeds: tuple[int, ...], workers: int, out: Path, argv: list[str]) -> int:
+    """The suite loop of :func:`main` (on the backend it set up)."""
     from tqdm import tqdm
 
     outcomes: list[SuiteOutcome] = []
@@ -362,7 +384,8 @@ def main(argv: list[str] | None = None) -> int:
                 outcomes.append(SuiteOutcome(name, "unavailable",
                                              message=f"no module {SUITE_PACKAGE}.suite_{name}"))
     options = SuiteOptions(quick=not args.full, seeds=seeds, workers=workers, out_dir=out)
-    summary = write_outputs(outcomes, options, out, argv, time.perf_counter() - start)
+    summary = write_outputs(outcomes, options, out, argv, time.perf_counter() - start,
+                            commit)
     by_status = {status: [o.name for o in outcomes if o.status == status]
                  for status in ("ok", "failed", "unavailable", "skipped")}
     print(f"phri-bench: wrote {summary}; " + "; ".join(
