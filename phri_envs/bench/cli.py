@@ -337,11 +337,12 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as error:  # Ray missing or the address unreachable
         parser.error(f"--{error}")
     with stack:
-        return _run_suites(args, selected, available, seeds, workers, out, argv)
+        return _run_suites(args, selected, available, seeds, workers, out, argv, commit)
 
 
 def _run_suites(args: argparse.Namespace, selected: list[str], available: list[str],
-                seeds: tuple[int, ...], workers: int, out: Path, argv: list[str]) -> int:
+                seeds: tuple[int, ...], workers: int, out: Path, argv: list[str],
+                commit: str | None) -> int:
     """The suite loop of :func:`main` (on the backend it set up)."""
     from tqdm import tqdm
 
