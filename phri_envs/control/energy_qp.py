@@ -202,7 +202,13 @@ Per segment (``segments="all"``, the default)
     ``contact_distance_m`` of a sensed point) (16) applies at that segment's C, with X* - C
     the task's error x_des - x (the rigid motion the task asks of the arm there), per
     axis. ``segments="end_effector"`` is the paper's method alone, as described above and
-    below; the reproduction of its Sec. 4 uses it.
+    below; the reproduction of its Sec. 4 uses it for the task QP run. Cost
+    (``python -m phri_envs.bench.qp_perf``, 300 random states with 12 human points around
+    the arm, 8 per segment: 212 pairs, virtual ones included, 206 of them with rows, 413
+    rows of (15); CPU time per cycle, median of the best of 3, on a machine shared with
+    other jobs): 1.85 ms per segment against 0.58 ms for the end effector alone (1.28 ms
+    without the virtual points); the end effector's 0.58 ms there was 118 us on the quiet
+    machine, so about 0.4 ms per segment: well inside the 15 ms period.
 
 Limit (9)-(10) outside [d_safe, d_max]
     Below d_safe the limit is held at E_c_safe: f(d) < 0 there would make it negative (and
