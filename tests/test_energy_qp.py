@@ -30,7 +30,8 @@ from phri_envs.control.energy_qp import (
     kinetic_energy_toward,
     potential_energy_j,
 )
-from phri_envs.robots.model import RobotModel, asset_path
+from phri_envs.core.assets import asset_path
+from phri_envs.robots.model import RobotModel
 
 SOLVERS = ("daqp", "proxqp", "osqp", "quadprog", "clarabel")
 PIN = RobotModel.for_robot("lwr4")
@@ -274,9 +275,9 @@ def point_kinematics(q: np.ndarray, q_dot: np.ndarray, segment: str, point: np.n
 
 def test_the_segments_point_c_and_distance_match_mujoco_geometry() -> None:
     """C, n and d of every pair against MuJoCo's collision geoms at the same q
-    (``metrics.distance.points_to_geoms_distance_m``, the analytic point-to-geom distance):
+    (``sensors.depth.points_to_geoms_distance_m``, the analytic point-to-geom distance):
     capsules, the sphere and the cylinders (link 7, the tool: flat ends), inside too."""
-    from phri_envs.metrics.distance import points_to_geoms_distance_m
+    from phri_envs.sensors.depth import points_to_geoms_distance_m
 
     model = mujoco.MjModel.from_xml_path(str(LWR4_XML))
     data = mujoco.MjData(model)

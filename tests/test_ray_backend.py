@@ -80,6 +80,7 @@ def test_phri_bench_backend_ray_gives_the_local_results(
     module.run = _fake_suite  # type: ignore[attr-defined]
     monkeypatch.setitem(sys.modules, "baselines.suite_fake", module)
     monkeypatch.setattr(bench_cli, "discover_suites", lambda: ["fake"])
+    monkeypatch.setattr(bench_cli, "suite_targets", lambda: {"fake": "baselines.suite_fake"})
     monkeypatch.setattr(bench_cli, "KNOWN_SUITES", ("fake",))
     monkeypatch.setenv("PHRI_BENCH_BAR", "0")
     rows = {}

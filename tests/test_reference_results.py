@@ -191,6 +191,7 @@ def test_phri_bench_records_the_versions_and_the_commit(monkeypatch: pytest.Monk
     module.run = run  # type: ignore[attr-defined]
     monkeypatch.setitem(sys.modules, "baselines.suite_fake", module)
     monkeypatch.setattr(cli, "discover_suites", lambda: ["fake"])
+    monkeypatch.setattr(cli, "suite_targets", lambda: {"fake": "baselines.suite_fake"})
     monkeypatch.setenv("PHRI_BENCH_BAR", "0")
     assert cli.main(["--suite", "fake", "--out", str(tmp_path), "--workers", "1"]) == 0
     made_by = json.loads((tmp_path / "fake.json").read_text())["provenance"]

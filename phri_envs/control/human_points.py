@@ -13,8 +13,8 @@ estimated velocity, to the end of the step:
 
 where P_prev is the previous capture's point of the same robot segment nearest P (within
 ``match_distance_m``; else v_P = 0), age the time since P's capture, and |v_P| is capped
-at ``max_speed_m_s`` (ISO 13855's 2.0 m/s hand speed: a faster apparent motion is a
-mismatch or noise, not a hand). The velocity is that of "the nearest point of a part", a
+at ``max_speed_m_s`` (ISO 13855's 2.0 m/s hand speed, ``core.iso13855``: a faster
+apparent motion is a mismatch or noise, not a hand). The velocity is that of "the nearest point of a part", a
 point that slides; its change over the step remains, which the QP's
 ``EnergyQPParams.point_uncertainty_m`` covers.
 
@@ -31,12 +31,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from phri_envs.core.iso13855 import HAND_SPEED_MAX_M_S
+
 FloatArray = NDArray[np.float64]
 
-#: ISO 13855 approach speed of a hand or arm (m/s): ISO 13855:2010, "Safety of machinery -
-#: Positioning of safeguards with respect to the approach speeds of parts of the human
-#: body", Sec. 6 (K = 2000 mm/s).
-ISO_13855_HAND_SPEED_M_S = 2.0
 
 
 @dataclass(frozen=True)
@@ -53,7 +51,7 @@ class TrackerParams:
     """
 
     match_distance_m: float = 0.1
-    max_speed_m_s: float = ISO_13855_HAND_SPEED_M_S
+    max_speed_m_s: float = HAND_SPEED_MAX_M_S
     extrapolate: bool = True
 
     def __post_init__(self) -> None:

@@ -1,13 +1,14 @@
 """What a red-team trial measures: one scripted-human episode against a shielded robot, scored
 like the adversary envs.
 
-A :class:`Target` names the robot (``"kr5"``, ``"lwr4"``), its controller (the adversary envs'
-``ROBOT_CONTROLLERS``: by default the shielded one, ``DetectorShield`` or ``EnergyShield``
-driven by ``phri_envs.control.paper_policy``), the objective (the adversary envs'
-``OBJECTIVES``) and the episode length. :func:`score_episode` plays a
-:class:`~phri_envs.humans.Scenario` in ``gym.make(target.env_id, scenario=...)`` under that
-controller for ``episode_duration_s`` and scores every person's contact events with
-``AdversaryScorer`` (``phri_envs.envs.human_adversary``, Rewards section), the scorer of the
+A :class:`Target` names the robot (a registered robot with a task env: the KR5, the LWR4),
+its controller (the robot's ``RobotSpec.adversary_controllers``: by default the shielded
+one, ``DetectorShield`` or ``EnergyShield`` driven by ``phri_envs.control.paper_policy``),
+the objective (the adversary envs' ``OBJECTIVES``) and the episode length.
+:func:`score_episode` plays a :class:`~phri_envs.humans.Scenario` in
+``gym.make(target.env_id, scenario=...)`` under that controller for ``episode_duration_s``
+and scores every person's contact events with
+``AdversaryScorer`` (``phri_envs.metrics.adversary_scoring``), the scorer of the
 adversary envs and of their scripted-human comparison, so the scores are the same numbers:
 
 - ``missed_detection``: the robot's share ``w`` of each accidental contact (a hit, a clamp, a
@@ -26,6 +27,7 @@ the search recorded (same seed, same rollout, bit for bit).
 
 from __future__ import annotations
 
+import inspect
 import math
 import os
 import socket
@@ -40,31 +42,23 @@ import numpy as np
 import phri_envs  # noqa: F401  (registers the ids)
 from phri_envs.control.paper_policies import paper_policy
 from phri_envs.envs.human_adversary import (
-    OBJECTIVES,
-    ROBOT_CONTROLLERS,
-    AdversaryScorer,
     check_objective_and_robot,
+    has_detector,
+    robot_controllers,
 )
 from phri_envs.humans.scenario import Scenario
-from phri_envs.shields.detector_shield import DetectorShield
-from phri_envs.shields.energy_shield import EnergyShield
+from phri_envs.metrics.adversary_scoring import OBJECTIVES, AdversaryScorer
+from phri_envs.robots.registry import get_robot, load_entry_point, robot_names
 
-#: The robot env of each arm (a scripted scenario plays in it).
-ROBOT_ENV_IDS: dict[str, str] = {
-    "kr5": "phri_envs/KR5Collab-v0",
-    "lwr4": "phri_envs/LWR4Energy-v0",
-}
-#: Default objective per arm: the adversary envs' defaults.
-DEFAULT_OBJECTIVE: dict[str, str] = {"kr5": "missed_detection", "lwr4": "impact_energy"}
+
+def default_objective(robot: str, controller: str) -> str:
+    """The adversary envs' default objective: a missed detection against a controller with
+    a collision detector (the KR5's supervisor), the dissipated energy otherwise."""
+    return "missed_detection" if has_detector(robot, controller) else "impact_energy"
+
 #: Episode length of a trial (s): the adversary envs' default, so that a trial costs the
 #: env steps of one adversary episode.
 EPISODE_DURATION_S = 10.0
-#: Shields by controller name (the controllers of ``ROBOT_CONTROLLERS`` not listed here run
-#: the paper policy alone).
-_SHIELDS: dict[str, type[gym.Wrapper]] = {
-    "paper_supervisor": DetectorShield,
-    "energy_qp": EnergyShield,
-}
 
 
 @dataclass(frozen=True)
@@ -72,11 +66,11 @@ class Target:
     """The robot side of a red-team search and how a trial is scored.
 
     Args:
-        robot: ``"kr5"`` or ``"lwr4"``.
-        objective: one of the adversary envs' ``OBJECTIVES``; default per robot
-            (:data:`DEFAULT_OBJECTIVE`).
-        controller: one of ``ROBOT_CONTROLLERS[robot]``; default the first (the shielded
-            system: ``"paper_supervisor"``, ``"energy_qp"``).
+        robot: a registered robot's name (``phri_envs.robots``) with a task env.
+        objective: one of the adversary envs' ``OBJECTIVES``; default per robot and
+            controller (:func:`default_objective`).
+        controller: one of ``robot_controllers(robot)`` (``RobotSpec.adversary_controllers``);
+            default the first (the shielded system: ``"paper_supervisor"``, ``"energy_qp"``).
         episode_duration_s: episode length (s), in (0, 600].
         distance_sensing: the LWR4 env's ``distance_sensing`` (``"depth"`` or ``"oracle"``);
             ignored for the KR5.
@@ -93,13 +87,14 @@ class Target:
     distance_sensing: str = "depth"
 
     def __post_init__(self) -> None:
-        if self.robot not in ROBOT_ENV_IDS:
-            raise ValueError(f"robot: unknown {self.robot!r}; valid choices: "
-                             f"{sorted(ROBOT_ENV_IDS)}")
-        if self.objective is None:
-            object.__setattr__(self, "objective", DEFAULT_OBJECTIVE[self.robot])
+        with_env = [n for n in robot_names() if get_robot(n).env_id is not None]
+        if self.robot not in with_env:
+            raise ValueError(f"robot: unknown {self.robot!r}; valid choices: {sorted(with_env)}")
         if self.controller is None:
-            object.__setattr__(self, "controller", ROBOT_CONTROLLERS[self.robot][0])
+            object.__setattr__(self, "controller", robot_controllers(self.robot)[0])
+        if self.objective is None:
+            object.__setattr__(self, "objective",
+                               default_objective(self.robot, str(self.controller)))
         check_objective_and_robot(self.robot, str(self.objective), str(self.controller))
         duration = self.episode_duration_s
         if isinstance(duration, bool) or not (isinstance(duration, (int, float))
@@ -111,13 +106,13 @@ class Target:
 
     @property
     def env_id(self) -> str:
-        """The robot env the scenarios play in."""
-        return ROBOT_ENV_IDS[self.robot]
+        """The robot env the scenarios play in (``RobotSpec.env_id``)."""
+        return str(get_robot(self.robot).env_id)
 
     def env_kwargs(self, scenario: Scenario | None) -> dict[str, Any]:
         """``gym.make`` keyword arguments for a scenario (None: nobody acting)."""
         kwargs: dict[str, Any] = {"scenario": scenario}
-        if self.robot == "lwr4":
+        if "distance_sensing" in inspect.signature(get_robot(self.robot).env_class).parameters:
             kwargs["distance_sensing"] = self.distance_sensing
         return kwargs
 
@@ -138,9 +133,9 @@ def make_system(target: Target, scenario: Scenario | None, render_mode: str | No
     """``gym.make(target.env_id, scenario=...)`` under the target's controller: the env (in
     its shield, if the controller has one) and the paper policy that drives it."""
     env = gym.make(target.env_id, render_mode=render_mode, **target.env_kwargs(scenario))
-    shield = _SHIELDS.get(str(target.controller))
+    shield = get_robot(target.robot).adversary_controller(str(target.controller))
     if shield is not None:
-        env = shield(env)
+        env = load_entry_point(shield)(env)
     return env, paper_policy(env)
 
 
@@ -283,14 +278,13 @@ def run_trial(task: TrialTask) -> TrialOutcome:
 
 
 __all__ = [
-    "DEFAULT_OBJECTIVE",
     "EPISODE_DURATION_S",
     "OBJECTIVES",
-    "ROBOT_ENV_IDS",
     "EpisodeScore",
     "Target",
     "TrialOutcome",
     "TrialTask",
+    "default_objective",
     "make_system",
     "run_trial",
     "score_episode",

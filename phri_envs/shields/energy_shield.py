@@ -10,15 +10,17 @@ limits (14), the kinetic-energy limit toward the human (15) with the distance-de
 bound (9)-(10) and, in contact, the potential-energy limit (16). What it knows of the
 people comes from the observation (the env's sensing pipeline, or the oracle if the env
 was made so). By default (``EnergyQPParams.segments="all"``) it bounds eq. (7) of every
-robot segment toward each human point sensed for it (``human_points_m`` where
-``human_points_valid``, the rows named by the env's ``sensed_segments``), at that pair's
-distance from the controller's own model of the segment, with that pair's equivalent
-mass; a segment within ``EnergyQPParams.contact_distance_m`` of a point gets (16) there.
-With ``segments="end_effector"`` it is the paper's method: the distance and direction to
-the nearest human point (``human_distance_m``, ``human_direction``), with the sensed nearest
-point from the env's info (``sensed_human_point_m``): with it, the kinetic energy (7) is
-that of the tool point nearest the person, along the distance vector (eq. 2); without it,
-the flange's along ``human_direction``; contact is a sensed distance below
+robot segment toward each human point sensed for it (``segment_human_points_m`` where
+``segment_human_points_valid``, the rows named by the env's ``sensed_segments``),
+extrapolated to the end of the step (``control.human_points``, with
+``segment_human_points_age_s``), at that pair's distance from the controller's own model
+of the segment, with that pair's equivalent mass; a segment within
+``EnergyQPParams.contact_distance_m`` of a point gets (16) there. With
+``segments="end_effector"`` it is the paper's method: the distance, direction and nearest
+point of the human (``human_distance_m``, ``human_direction``,
+``human_point_m`` with ``human_point_valid``): with a sensed point, the kinetic energy (7)
+is that of the tool point nearest the person, along the distance vector (eq. 2); without
+one, the flange's along ``human_direction``; contact is a sensed distance below
 ``contact_distance_m``. The shield never sees the simulator's ground truth.
 On an infeasible problem or a solver failure it brakes within the torque limits.
 
@@ -36,7 +38,7 @@ one was used: a NaN must not read as "nobody sensed").
 These ``shield_*`` values are the controller's view (its model, the sensed, delayed and
 noisy points). The ground truth, whatever the controller, is the env's
 ``kinetic_energy_j`` and ``kinetic_energy_limit_ratio`` (``phri_envs.metrics``: the
-simulator's state and geometry, every segment toward its nearby human points).
+simulator's state and geometry, every segment toward its nearby human parts).
 """
 
 from __future__ import annotations
@@ -54,9 +56,9 @@ from phri_envs.control.energy_qp import (
     EnergyQP,
     EnergyQPParams,
     sensed_human,
+    sensed_point_m,
 )
 from phri_envs.control.human_points import HumanPointTracker, TrackerParams
-from phri_envs.robots.model import RobotModel
 
 __all__ = ["CONTACT_DISTANCE_M", "EnergyShield"]
 
@@ -82,28 +84,30 @@ class EnergyShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
             active_tolerance_nm=active_tolerance_nm, tracker=tracker,
         )
         gym.Wrapper.__init__(self, env)
-        if getattr(getattr(env.unwrapped, "world", None), "robot", None) != "lwr4":
-            raise ValueError("env: EnergyShield needs an LWR4 env (phri_envs/LWR4Energy-v0)")
+        spec = getattr(env.unwrapped, "robot_spec", None)
+        if spec is None:
+            raise ValueError("env: EnergyShield needs a phri_envs robot env "
+                             "(phri_envs/LWR4Energy-v0)")
+        spec.check_shield(type(self))
+        self.robot_spec = spec
         base = params if params is not None else EnergyQPParams()
-        self.qp = EnergyQP(RobotModel.for_robot("lwr4"),
+        self.qp = EnergyQP(spec.robot_model(),
                            dataclasses.replace(base, energy_constraints=True,
                                                delta_t_s=env.unwrapped.dt))
         self.contact_distance_m = contact_distance_m
         self.active_tolerance_nm = active_tolerance_nm
-        #: The robot segments of the observation's ``human_points_m`` rows (the env's).
+        self._obs: dict[str, np.ndarray] | None = None
+        self._last_sensing: tuple[float, np.ndarray] = (0.0, np.zeros(3))
+        #: The robot segments of the rows of the observation's ``segment_human_points_m``.
         self.sensed_segments: tuple[str, ...] = tuple(
             getattr(env.unwrapped, "sensed_segments", ()))
         self._per_segment = self.qp.params.segments != SEGMENTS_END_EFFECTOR
         self.tracker = HumanPointTracker(tracker)
         self._time_s = 0.0
-        self._obs: dict[str, np.ndarray] | None = None
-        self._sensed_point: np.ndarray | None = None
-        self._last_sensing: tuple[float, np.ndarray] = (0.0, np.zeros(3))
 
     def reset(self, **kwargs: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)
         self._obs = obs
-        self._sensed_point = _sensed_point(info)
         self._last_sensing = (0.0, np.zeros(3))
         self.tracker.reset()
         self._time_s = 0.0
@@ -132,7 +136,7 @@ class EnergyShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
                              f"values, got {action!r}")
         distance, direction, held = self._sensing(obs)
         human, contact = sensed_human(distance, direction, self.contact_distance_m,
-                                      point_m=self._sensed_point)
+                                      point_m=None if held else sensed_point_m(obs))
         if self._per_segment and human is not None:
             # Every segment toward its sensed points; (16) at each segment in contact.
             points, segments = self._segment_points(obs)
@@ -150,7 +154,6 @@ class EnergyShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
         obs, reward, terminated, truncated, info = self.env.step(tau.astype(np.float32))
         self._time_s += self.qp.params.delta_t_s
         self._obs = obs
-        self._sensed_point = _sensed_point(info)
         correction = float(np.linalg.norm(tau - tau_policy))
         limit = result.kinetic_energy_limit_j
         info.update(
@@ -167,30 +170,21 @@ class EnergyShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     def _segment_points(self, obs: dict[str, np.ndarray]
                         ) -> tuple[np.ndarray | None, tuple[str, ...]]:
-        """The valid, finite rows of the observation's ``human_points_m`` and the segment
-        of each (None: the env reports none)."""
-        points = obs.get("human_points_m")
-        valid = obs.get("human_points_valid")
+        """The valid, finite rows of the observation's ``segment_human_points_m``,
+        extrapolated to the end of the step, and the segment of each (None: none)."""
+        points = obs.get("segment_human_points_m")
+        valid = obs.get("segment_human_points_valid")
         if points is None or valid is None or not self.sensed_segments:
             return None, ()
         points = np.asarray(points, dtype=float)
-        mask = np.asarray(valid, dtype=bool) & np.isfinite(points).all(axis=-1)
+        mask = (np.asarray(valid) > 0.5) & np.isfinite(points).all(axis=-1)
         rows, cols = np.nonzero(mask)
         if rows.size == 0:
             return None, ()
         segments = tuple(self.sensed_segments[r] for r in rows.tolist())
-        age = obs.get("human_points_age_s")
+        age = obs.get("segment_human_points_age_s")
         age_s = float(age[0]) if age is not None and np.isfinite(age[0]) else 0.0
         # Where they will be at the end of the step (control.human_points).
         predicted = self.tracker.predict(points[rows, cols], segments, self._time_s, age_s,
                                          self.qp.params.delta_t_s)
         return predicted, segments
-
-
-def _sensed_point(info: dict[str, Any]) -> np.ndarray | None:
-    """The env's sensed nearest human point (``sensed_human_point_m``), or None."""
-    point = info.get("sensed_human_point_m")
-    if point is None:
-        return None
-    point = np.asarray(point, dtype=float)
-    return point if point.shape == (3,) and np.all(np.isfinite(point)) else None
