@@ -75,8 +75,8 @@ class KR5CollabEnv(PhriEnv):
     - ``task_time_s``: the task clock (s of path completed).
     - the ground-truth safety keys of ``docs/metrics.md`` (``contact_active``, ``contact_intent``,
       ``contact_region``, ``contact_robot_body``, ``contact_force_n``, ``impact``,
-      ``impact_force_n``, ``dissipated_energy_j``, ``kinetic_energy_j``, ``potential_energy_j``,
-      ``human_distance_m``, ``iso_force_ratio``, ``iso_violation``, ``cost`` and its terms
+      ``impact_force_n``, ``dissipated_energy_j``, ``kinetic_energy_j``,
+      ``kinetic_energy_limit_ratio``, ``potential_energy_j``, ``human_distance_m``, ``iso_force_ratio``, ``iso_violation``, ``cost`` and its terms
       ``cost_iso_violation``, ``cost_impact_force``, ``cost_impact_energy``),
       ``contact_events_started``, and on the last step ``episode_metrics``: definitions in
       ``phri_envs.metrics.safety_info``.
@@ -117,6 +117,11 @@ class KR5CollabEnv(PhriEnv):
         the Mini45 and the tool): ``kinetic_energy_j`` now also seeks its point C on the
         Mini45's geom (v0: the tool's only), as the contact classes always did.
       - the documentation is the class's (``help(env.unwrapped)``).
+      - ``kinetic_energy_j`` is the largest eq. (7) of the LWR4 energy paper over every robot
+        segment toward the nearest points of its 4 nearest human parts (v0: the end
+        effector's toward the nearest point); the new key ``kinetic_energy_limit_ratio`` is
+        its largest ratio to the paper's limit (9)-(10) at the true distance
+        (``phri_envs.metrics.safety_info``).
     """
 
     def __init__(
