@@ -62,8 +62,8 @@ from phri_envs.bench import provenance
 from phri_envs.bench.suite import SuiteOptions, SuiteResult
 
 #: The suites the project defines, in the order they run and appear in the summary.
-KNOWN_SUITES: tuple[str, ...] = ("paper", "detection", "energy", "perf", "faults", "adversary",
-                                 "redteam")
+KNOWN_SUITES: tuple[str, ...] = ("paper", "detection", "energy", "energy_links", "perf", "faults",
+                                 "adversary", "redteam")
 #: Entry-point group under which suites are registered (``name = "module"``).
 SUITE_GROUP = "phri_envs.suites"
 #: Default episode seeds: quick and ``--full``.

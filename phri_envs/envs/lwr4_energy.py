@@ -7,6 +7,7 @@ The documentation (spaces, info keys, units, arguments, version history) is the 
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any
 
 import numpy as np
@@ -19,7 +20,7 @@ from phri_envs.humans.scenario import Scenario
 from phri_envs.metrics.distance import NearestDistance
 from phri_envs.robots.lwr4 import LWR4Interface, LWR4InterfaceParams
 from phri_envs.robots.registry import RobotSpec, get_robot
-from phri_envs.sensors.depth import DepthSensingConfig, DepthSensingPipeline
+from phri_envs.sensors.depth import DepthSensingConfig, DepthSensingPipeline, moving_segments
 
 #: Distance sensing modes.
 DISTANCE_SENSING: tuple[str, ...] = ("depth", "oracle")
@@ -64,9 +65,20 @@ class LWR4EnergyEnv(PhriEnv):
       take the point C of the energy paper's eq. (2) from it.
     - ``human_point_valid`` (1,): 1 when ``human_point_m`` holds a sensed point, 0 when
       nobody is sensed (then ``human_point_m`` is zeros and ``human_direction`` too).
-      (These are the end effector's: a point per robot segment would come as
-      ``segment_human_point_m`` (n_segments, 3) with ``segment_human_point_valid``
-      (n_segments,), beside them.)
+      (These are the end effector's; per robot segment, below.)
+    - ``segment_human_points_m`` (S, K, 3): per robot segment (``sensed_segments``, S of
+      them: the LWR4's ``link1`` ... ``link7`` and ``tool``), its K = 8 nearest human points
+      (world, m; nearest first; zeros where invalid): from the sensing pipeline
+      (``DistanceReading.segment_points_m``: the nearest points of the cloud at least 10 cm
+      apart, within d_max, with its rate, latency and noise), or in oracle mode the nearest
+      points of the segment's 8 nearest human geoms (``NearestDistance.segment_points``).
+      ``EnergyShield`` bounds each segment's energy (the energy paper's eq. 7, per segment)
+      toward them.
+    - ``segment_human_points_valid`` (S, K): 1 where ``segment_human_points_m`` holds a
+      point, else 0.
+    - ``segment_human_points_age_s`` (1,): how long ago those points were captured (s; the
+      pipeline's latency and frame hold, 0 in oracle mode), as a real pipeline's timestamps
+      tell.
 
     ## Task
     The energy paper's Sec. 4: the flange shuttles between two points A and B, 0.8 m apart
@@ -136,6 +148,12 @@ class LWR4EnergyEnv(PhriEnv):
         the same targets, of the same impedance, the rotation damped as the translation:
         people move as before within a few percent, so scenario outcomes near a threshold
         may move. Vector envs: ``gymnasium.make_vec(id, n, "vector_entry_point")``.
+      - the observation entries ``segment_human_points_m``, ``segment_human_points_valid``
+        and ``segment_human_points_age_s`` (per robot segment, its nearest sensed human
+        points, and their age); ``info["kinetic_energy_j"]`` is the largest eq. (7) over
+        every robot segment and its nearby human parts (it was the end effector's toward the
+        nearest point) and ``info["kinetic_energy_limit_ratio"]`` is new; EnergyShield bounds
+        every segment by default (``EnergyQPParams.segments="all"``).
     """
 
     def __init__(
@@ -173,6 +191,27 @@ class LWR4EnergyEnv(PhriEnv):
         ee_geoms = [g for g in self.world.robot_geom_ids if self.model.geom_bodyid[g] in ee_bodies]
         human_of = [self.metrics.monitor.human_of_geom(g) for g in range(self.model.ngeom)]
         self._oracle = NearestDistance(self.model, ee_geoms, self.world.human_geom_ids, human_of)
+        # Per robot segment, its nearest human points (the energy paper's eq. (7) per
+        # segment): from the pipeline, or in oracle mode from the simulator's geometry.
+        config = self.sensing.config if self.sensing is not None else DepthSensingConfig()
+        #: The robot segments of ``segment_human_points_m`` (body names, in its row order):
+        #: the moving robot bodies with a collision geom, as the pipeline's.
+        self.sensed_segments: tuple[str, ...] = (
+            self.sensing.segment_names if self.sensing is not None
+            else moving_segments(self.model) if config.segment_bodies is None
+            else tuple(config.segment_bodies))
+        self._points_per_segment = config.points_per_segment
+        self._points_within_m = config.segment_points_within_m
+        segment_geoms = [[g for g in self.world.robot_geom_ids
+                          if self.model.body(int(self.model.geom_bodyid[g])).name == body]
+                         for body in self.sensed_segments]
+        flat = [g for geoms in segment_geoms for g in geoms]
+        self._oracle_segments = NearestDistance(self.model, flat, self.world.human_geom_ids,
+                                                human_of)
+        rows = iter(range(len(flat)))
+        self._segment_rows = [[next(rows) for _ in geoms] for geoms in segment_geoms]
+        self._human_points = self._no_human_points()
+        self._points_age_s = 0.0
         self.world.reset()
         self._flange_site = self.model.site(spec.flange_site).id
         home_flange = self.data.site_xpos[self._flange_site].copy()
@@ -212,6 +251,13 @@ class LWR4EnergyEnv(PhriEnv):
                 "human_direction": spaces.Box(-1.0, 1.0, (3,), dtype=np.float32),
                 "human_point_m": spaces.Box(-np.inf, np.inf, (3,), dtype=np.float32),
                 "human_point_valid": spaces.Box(0.0, 1.0, (1,), dtype=np.float32),
+                "segment_human_points_m": spaces.Box(
+                    -np.inf, np.inf, (len(self.sensed_segments), self._points_per_segment, 3),
+                    dtype=np.float32),
+                "segment_human_points_valid": spaces.Box(
+                    0.0, 1.0, (len(self.sensed_segments), self._points_per_segment),
+                    dtype=np.float32),
+                "segment_human_points_age_s": spaces.Box(0.0, np.inf, (1,), dtype=np.float32),
             }
         )
         self._target = np.zeros(3)
@@ -265,11 +311,23 @@ class LWR4EnergyEnv(PhriEnv):
             point = reading.nearest_human_point_m
             status = reading.status
             distance = float(reading.distance_m)
+            if reading.segment_points_m is not None and reading.segment_points_valid is not None:
+                self._human_points = (reading.segment_points_m, reading.segment_points_valid)
+            else:
+                self._human_points = self._no_human_points()
+            captured = reading.capture_time_s
+            self._points_age_s = (float(self.data.time) - captured if math.isfinite(captured)
+                                  else 0.0)
         else:
             nearest = self._oracle.compute(self.model, self.data, self.d_max_m)
             point = nearest.human_point_m
             status = "oracle"
             distance = float(nearest.distance_m)
+            points, valid, _ = self._oracle_segments.segment_points(
+                self.model, self.data, self._segment_rows, self._points_per_segment,
+                self._points_within_m, self.d_max_m)
+            self._human_points = (points, valid)
+            self._points_age_s = 0.0
         if point is None:
             self._distance = (distance, np.zeros(3), status)
             self._sensed_point = None
@@ -278,6 +336,10 @@ class LWR4EnergyEnv(PhriEnv):
         unit = unit_or_none(np.asarray(point) - flange)
         direction = np.zeros(3) if unit is None else unit
         self._distance = (distance, direction, status)
+
+    def _no_human_points(self) -> tuple[np.ndarray, np.ndarray]:
+        shape = (len(self.sensed_segments), self._points_per_segment)
+        return np.zeros((*shape, 3)), np.zeros(shape, dtype=bool)
 
     def _point_info(self) -> np.ndarray | None:
         return None if self._sensed_point is None else self._sensed_point.copy()
@@ -297,4 +359,7 @@ class LWR4EnergyEnv(PhriEnv):
             "human_direction": self._distance[1].astype(np.float32),
             "human_point_m": (np.zeros(3) if point is None else point).astype(np.float32),
             "human_point_valid": np.array([point is not None], dtype=np.float32),
+            "segment_human_points_m": self._human_points[0].astype(np.float32),
+            "segment_human_points_valid": self._human_points[1].astype(np.float32),
+            "segment_human_points_age_s": np.array([self._points_age_s], dtype=np.float32),
         }

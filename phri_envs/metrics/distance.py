@@ -8,13 +8,19 @@ geoms of bounding radii r_a, r_b whose centres are c apart, the surface distance
 when the bound exceeds the best distance found, so a typical query calls the narrow phase on
 a handful of the few hundred pairs.
 
-This is what the metrics (``human_distance_m``, eq. (7)'s point C) and the oracle distance of
-``LWR4Energy-v0`` read. The sensed distance a controller gets, the LWR4 energy paper's depth
-pipeline, is :mod:`phri_envs.sensors.depth`. It reads ``MjModel``/``MjData`` only.
+:meth:`NearestDistance.nearby_pairs` gives, per robot geom, the nearest points of its k
+nearest human geoms (the pairs of the LWR4 energy paper's eq. (7) per segment), and
+:meth:`NearestDistance.segment_points` the same merged per robot segment (the oracle's
+per-segment points). This is what the metrics (``human_distance_m``, eq. (7)'s pairs) and
+the oracle distance and points of ``LWR4Energy-v0`` read. The sensed distance a controller
+gets, the LWR4 energy paper's depth pipeline, is :mod:`phri_envs.sensors.depth`. It reads
+``MjModel``/``MjData`` only.
 """
 
 from __future__ import annotations
 
+import bisect
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -25,9 +31,13 @@ from scipy.spatial.distance import cdist
 
 from phri_envs.core.spatial import unit_or_none
 
-__all__ = ["NearestDistance", "NearestPoints"]
+__all__ = ["NearbyPairs", "NearestDistance", "NearestPoints"]
 
 FloatArray = NDArray[np.float64]
+
+_GEOM_SPHERE = int(mujoco.mjtGeom.mjGEOM_SPHERE)
+_GEOM_CAPSULE = int(mujoco.mjtGeom.mjGEOM_CAPSULE)
+_GEOM_CYLINDER = int(mujoco.mjtGeom.mjGEOM_CYLINDER)
 
 
 @dataclass(frozen=True)
@@ -71,6 +81,37 @@ class NearestPoints:
         return unit if self.distance_m >= 0.0 else -unit
 
 
+@dataclass(frozen=True, eq=False)
+class NearbyPairs:
+    """Robot-human geom pairs near each other, one row per pair (:meth:`NearestDistance.
+    nearby_pairs`).
+
+    Attributes:
+        robot_geom, human_geom: geom ids (k,).
+        distance_m: signed surface distance (k,), m (negative in penetration).
+        robot_point_m, human_point_m: (k, 3) the two closest points, world frame, m.
+    """
+
+    robot_geom: NDArray[np.int64]
+    human_geom: NDArray[np.int64]
+    distance_m: FloatArray
+    robot_point_m: FloatArray
+    human_point_m: FloatArray
+
+    def __len__(self) -> int:
+        return int(self.robot_geom.size)
+
+    def directions(self) -> FloatArray:
+        """(k, 3) unit vectors from each robot point toward its human point; in penetration
+        the narrow phase's segment runs the other way and is flipped (as
+        :attr:`NearestPoints.direction`); zero where the points coincide."""
+        delta = self.human_point_m - self.robot_point_m
+        norm = np.sqrt(np.einsum("ij,ij->i", delta, delta))
+        sign = np.where(self.distance_m >= 0.0, 1.0, -1.0)
+        scale = np.divide(sign, norm, out=np.zeros_like(norm), where=norm > 1e-12)
+        return delta * scale[:, None]
+
+
 class NearestDistance:
     """Ground-truth nearest distance between robot geoms and human geoms (module docstring).
 
@@ -97,6 +138,17 @@ class NearestDistance:
         self._all_rows = np.arange(self.robot_geoms.size)
         self._human_list: list[int] = self.human_geoms.tolist()
         self._fromto = np.zeros(6)
+        # Robot geoms as axis segments for nearby_pairs' bounds: half-length along the local
+        # z axis, and the radius about it (capsules, cylinders, spheres; other shapes keep
+        # their bounding sphere: half-length 0, radius rbound).
+        types = model.geom_type[self.robot_geoms]
+        size = model.geom_size[self.robot_geoms]
+        axial = (types == _GEOM_CAPSULE) | (types == _GEOM_CYLINDER)
+        self._half_length = np.where(axial, size[:, 1], 0.0)
+        self._axis_radius = np.where(axial | (types == _GEOM_SPHERE), size[:, 0], self._r_robot)
+        # Upper bound slack: a cylinder's surface may lie up to its radius beyond the
+        # capsule of the same axis (at its ends).
+        self._upper_slack = np.where(types == _GEOM_CYLINDER, size[:, 0], 0.0)
 
     def compute(
         self, model: mujoco.MjModel, data: mujoco.MjData, distmax_m: float = 10.0
@@ -147,6 +199,125 @@ class NearestDistance:
             order = candidates[np.argsort(sub_lower.ravel()[candidates])]
             results.append(self._narrow(model, data, rows, sub_lower.ravel(), order, distmax_m))
         return results
+
+    def nearby_pairs(
+        self, model: mujoco.MjModel, data: mujoco.MjData, nearby_m: float,
+        per_robot_geom: int, distmax_m: float = 10.0,
+        robot_rows: Sequence[int] | None = None,
+    ) -> NearbyPairs:
+        """For each robot geom, its ``per_robot_geom`` nearest human geoms closer than
+        ``nearby_m``, and always its nearest one (closer than ``distmax_m``).
+
+        The nearest point of each nearby human geom, per robot geom: the points that eq.
+        (7) of the LWR4 energy paper is evaluated toward (``metrics.energy``). One broad
+        phase for all (module docstring); per robot geom, the narrow phase on the pairs in
+        increasing order of their lower bound until it exceeds the k-th best distance (or
+        ``nearby_m`` once the nearest is found).
+
+        Args:
+            robot_rows: indices into ``robot_geoms`` to search from (None: all).
+        """
+        empty = NearbyPairs(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0),
+                            np.zeros((0, 3)), np.zeros((0, 3)))
+        if self.robot_geoms.size == 0 or self.human_geoms.size == 0 or per_robot_geom < 1:
+            return empty
+        rows = self._all_rows if robot_rows is None else np.asarray(robot_rows, np.int64)
+        lower, upper = self._axis_bounds(data, rows)
+        robot_list = self.robot_geoms[rows].tolist()
+        human_list = self._human_list
+        nearby_m = float(nearby_m)
+        k_first = min(per_robot_geom, upper.shape[1]) - 1
+        found: list[tuple[int, int, float, FloatArray]] = []
+        for i, g_robot in enumerate(robot_list):
+            row_lower, row_upper = lower[i], upper[i]
+            # The k nearest lie under the k-th smallest upper bound (or nearby_m), and the
+            # nearest under the smallest; candidates in increasing order of the lower bound.
+            kth_upper = float(np.partition(row_upper, k_first)[k_first])
+            bound = min(max(min(kth_upper, nearby_m), float(row_upper.min())),
+                        float(distmax_m))
+            order = np.flatnonzero(row_lower < bound)
+            order = order[np.argsort(row_lower[order])]
+            best: list[tuple[float, int]] = []  # (distance, human index), sorted
+            threshold = bound
+            for j, low in zip(order.tolist(), row_lower[order].tolist(), strict=True):
+                if low >= threshold:
+                    break
+                dist = mujoco.mj_geomDistance(model, data, g_robot, human_list[j],
+                                              threshold, None)
+                if dist < threshold:
+                    bisect.insort(best, (dist, j))
+                    del best[per_robot_geom:]
+                    # The nearest is kept at any distance; the others within nearby_m.
+                    threshold = (best[-1][0] if len(best) == per_robot_geom
+                                 else max(nearby_m, best[0][0]))
+            for rank, (dist, j) in enumerate(best):
+                if rank == 0 or dist < nearby_m:
+                    # The points of the kept pairs (the search asked for distances only).
+                    mujoco.mj_geomDistance(model, data, g_robot, human_list[j], dist + 1.0,
+                                           self._fromto)
+                    found.append((i, j, dist, self._fromto.copy()))
+        if not found:
+            return empty
+        fromto = np.array([f[3] for f in found])
+        return NearbyPairs(
+            robot_geom=self.robot_geoms[rows][[f[0] for f in found]],
+            human_geom=self.human_geoms[[f[1] for f in found]],
+            distance_m=np.array([f[2] for f in found]),
+            robot_point_m=fromto[:, :3].copy(),
+            human_point_m=fromto[:, 3:].copy(),
+        )
+
+    def _axis_bounds(self, data: mujoco.MjData, rows: NDArray[np.int64]
+                     ) -> tuple[FloatArray, FloatArray]:
+        """(rows, human geoms) lower and upper bounds of the surface distance: from each
+        human geom's centre c to the robot geom's axis segment, a = |c - axis| - r_robot,
+        lower a - rbound_human, upper a (+ a cylinder's radius): every primitive contains
+        its centre and lies within its bounding sphere."""
+        geoms = self.robot_geoms[rows]
+        centre = data.geom_xpos[geoms]
+        axis = data.geom_xmat[geoms].reshape(-1, 3, 3)[:, :, 2] * self._half_length[rows, None]
+        human = data.geom_xpos[self.human_geoms]
+        rel = human[None, :, :] - centre[:, None, :]  # (rows, H, 3)
+        along = np.einsum("rhk,rk->rh", rel, axis)
+        length2 = np.einsum("rk,rk->r", axis, axis)[:, None]
+        s = np.clip(np.divide(along, length2, out=np.zeros_like(along),
+                              where=length2 > 0.0), -1.0, 1.0)
+        gap = rel - s[:, :, None] * axis[:, None, :]
+        to_axis = np.sqrt(np.einsum("rhk,rhk->rh", gap, gap)) - self._axis_radius[rows, None]
+        return to_axis - self._r_human[None, :], to_axis + self._upper_slack[rows, None]
+
+    def segment_points(
+        self, model: mujoco.MjModel, data: mujoco.MjData,
+        segment_rows: Sequence[Sequence[int]], per_segment: int, within_m: float,
+        distmax_m: float = 10.0,
+    ) -> tuple[FloatArray, NDArray[np.bool_], FloatArray]:
+        """Per segment (its robot geoms, rows into ``robot_geoms``), the nearest points of
+        its ``per_segment`` nearest human geoms within ``within_m``, and always of its
+        nearest one: (S, K, 3) points (world, m; zeros where invalid), (S, K) validity and
+        (S, K) distances (m; inf where invalid), nearest first (:meth:`nearby_pairs` per
+        geom, merged per segment)."""
+        count = len(segment_rows)
+        points = np.zeros((count, per_segment, 3))
+        valid = np.zeros((count, per_segment), dtype=bool)
+        dists = np.full((count, per_segment), math.inf)
+        rows = [r for segment in segment_rows for r in segment]
+        pairs = self.nearby_pairs(model, data, within_m, per_segment, distmax_m, rows)
+        row_of_geom = {int(g): r for r, g in enumerate(self.robot_geoms.tolist())}
+        segment_of_row = {r: k for k, segment in enumerate(segment_rows) for r in segment}
+        best: list[dict[int, tuple[float, FloatArray]]] = [{} for _ in range(count)]
+        for i in range(len(pairs)):
+            k = segment_of_row[row_of_geom[int(pairs.robot_geom[i])]]
+            human = int(pairs.human_geom[i])
+            dist = float(pairs.distance_m[i])
+            if human not in best[k] or dist < best[k][human][0]:
+                best[k][human] = (dist, pairs.human_point_m[i])
+        for k, found in enumerate(best):
+            ranked = sorted(found.values(), key=lambda item: item[0])[:per_segment]
+            for slot, (dist, point) in enumerate(ranked):
+                if slot and dist >= within_m:
+                    break
+                points[k, slot], valid[k, slot], dists[k, slot] = point, True, dist
+        return points, valid, dists
 
     def _narrow(
         self,

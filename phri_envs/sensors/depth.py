@@ -28,11 +28,19 @@ Sensing (:class:`DepthSensingPipeline`), after the energy paper, Sec. 4.1
        simulator's semantic label replaces the paper's Euclidean clustering, which would
        find the same cluster for a person standing apart from the robot);
     5. the minimum distance from those points to the end-effector geoms (exact point to
-       sphere / capsule / cylinder / box distances).
+       sphere / capsule / cylinder / box distances);
+    6. per robot segment (``DepthSensingConfig.segment_bodies``, the energy paper's eq. (7)
+       written per segment i), the distance from every point to that segment's geoms, and
+       the segment's nearest points of the cloud: its nearest point, then the nearest one
+       at least ``segment_point_separation_m`` (10 cm) from those taken, and so on, up to
+       ``points_per_segment`` (8) within ``segment_points_within_m`` (7 m): the nearest
+       points of the nearby parts of a person (a hand, the forearm, the chest), among
+       which the nearest point jumps when a limb moves in.
 
     A refinement pass casts a second, dense ray patch (7 x 7 rays, 3 native pixels apart)
     around the coarse point nearest to the end effector in each sensor that sees the
-    human: it recovers the dense cloud's minimum where it matters, at a fraction of the
+    human, and one around its coarse point nearest to any segment when that is another:
+    it recovers the dense cloud's minimum where it matters, at a fraction of the
     cost of a dense cast. Only rays that can meet a person are cast (exactly: the others
     could not return a human point); ``tests/test_metrics_distance.py`` checks that the
     culled and the full grid give the same points.
@@ -74,6 +82,7 @@ __all__ = [
     "DepthSensingPipeline",
     "DepthSensor",
     "DistanceReading",
+    "moving_segments",
     "points_to_geoms_distance_m",
 ]
 
@@ -286,6 +295,21 @@ class DepthSensingConfig:
         diagnostics: Compare with the ground truth (true distance, error, occlusion status).
         visibility_tolerance_m: A sensor sees the true nearest point when its ray toward it
             hits the same human geom within this distance of the point, m.
+        segment_bodies: Robot bodies (segments) the pipeline also reports the nearest
+            human points for (``DistanceReading.segment_points_m``: the LWR4 energy paper's
+            eq. (7) per segment); None: every robot body that moves and carries a collision
+            geom (the LWR4: ``link1`` ... ``link7``, ``tool``); () for none.
+        points_per_segment: Human points reported per segment, at most: its nearest one,
+            then the nearest at least ``segment_point_separation_m`` from those already
+            taken, and so on (the nearest points of the nearby parts of the cloud: a hand,
+            a forearm, the chest ...). Twice the metrics' ``nearby_points_per_segment``
+            (4): a point must be known before it is among the nearest.
+        segment_points_within_m: Beyond the first, only points closer than this to the
+            segment are reported, m; the paper's d_max, beyond which its limit (9)-(10)
+            no longer changes.
+        segment_point_separation_m: Least distance between two points reported for one
+            segment, m: about a hand's width (an estimate), so that the points are those
+            of different parts of a person.
     """
 
     sensors: tuple[DepthSensor, ...] = DEFAULT_LWR4_SENSORS
@@ -300,6 +324,10 @@ class DepthSensingConfig:
     on_no_human: str = "max_distance"
     diagnostics: bool = True
     visibility_tolerance_m: float = 0.01
+    segment_bodies: tuple[str, ...] | None = None
+    points_per_segment: int = 8
+    segment_points_within_m: float = LWR4.d_max_m or math.inf
+    segment_point_separation_m: float = 0.1
 
     def __post_init__(self) -> None:
         if not self.sensors:
@@ -314,6 +342,14 @@ class DepthSensingConfig:
             )
         if self.refine_stride_px < 0 or self.refine_half_width_px < 0:
             raise ValueError("refine_stride_px and refine_half_width_px must be >= 0")
+        if isinstance(self.points_per_segment, bool) or not isinstance(
+                self.points_per_segment, int) or self.points_per_segment < 1:
+            raise ValueError(f"points_per_segment: must be an integer >= 1, got "
+                             f"{self.points_per_segment!r}")
+        for name in ("segment_points_within_m", "segment_point_separation_m"):
+            value = getattr(self, name)
+            if not (0.0 <= value < math.inf):
+                raise ValueError(f"{name}: must be >= 0 and finite, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -336,6 +372,13 @@ class DistanceReading:
         error_m: ``distance_m - true_distance_m`` (nan without diagnostics).
         nearest_point_visible: Whether some sensor sees the true nearest human point
             (diagnostics; False without them).
+        segment_points_m: (S, K) x 3 human points per segment of the pipeline's
+            ``segment_names`` (world, m; zeros where invalid): each segment's nearest points
+            of the cloud (``DepthSensingConfig.points_per_segment``), nearest first, at
+            capture.
+        segment_points_valid: (S, K) which of those are points.
+        segment_distances_m: (S, K) their distances to the segment's geoms at capture (m;
+            ``inf`` where invalid).
     """
 
     distance_m: float
@@ -349,6 +392,9 @@ class DistanceReading:
     true_distance_m: float = math.nan
     error_m: float = math.nan
     nearest_point_visible: bool = False
+    segment_points_m: FloatArray | None = field(default=None, compare=False)
+    segment_points_valid: NDArray[np.bool_] | None = field(default=None, compare=False)
+    segment_distances_m: FloatArray | None = field(default=None, compare=False)
 
     @property
     def ok(self) -> bool:
@@ -372,7 +418,13 @@ class _SceneGeoms:
         robot_geoms: NDArray[np.int64],
         ee_geoms: NDArray[np.int64],
         padding_m: float,
+        segment_geoms: Sequence[NDArray[np.int64]] = (),
     ) -> None:
+        #: Per segment: geom types, sizes, positions, orientations.
+        self.segments = [
+            (model.geom_type[g].tolist(), model.geom_size[g], data.geom_xpos[g],
+             data.geom_xmat[g]) for g in segment_geoms
+        ]
         self.human_pos = data.geom_xpos[human_geoms]
         self.human_rbound = model.geom_rbound[human_geoms]
         self.ee_types = model.geom_type[ee_geoms].tolist()
@@ -391,6 +443,16 @@ class _SceneGeoms:
         self.robot_size = model.geom_size[near_geoms]
         self.robot_pos = data.geom_xpos[near_geoms]
         self.robot_mat = data.geom_xmat[near_geoms]
+
+
+def moving_segments(model: mujoco.MjModel) -> tuple[str, ...]:
+    """The robot's segments for eq. (7) per segment: its bodies that move (not welded to
+    the world) and carry a collision geom, base to tip (the LWR4: ``link1`` ... ``link7``,
+    ``tool``)."""
+    collides = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
+    with_geom = {int(model.geom_bodyid[g]) for g in np.flatnonzero(collides)}
+    return tuple(model.body(b).name for b in robot_body_ids(model)
+                 if b in with_geom and int(model.body_weldid[b]) != 0)
 
 
 class DepthSensingPipeline:
@@ -442,6 +504,21 @@ class DepthSensingPipeline:
         )
         if self._ee_geoms.size == 0:
             raise ValueError("end_effector_bodies: those bodies carry no collision geom")
+        segment_names = (moving_segments(model) if cfg.segment_bodies is None
+                         else tuple(cfg.segment_bodies))
+        unknown = [b for b in segment_names if b not in names]
+        if unknown:
+            raise ValueError(f"segment_bodies: no such bodies {unknown}")
+        #: The robot segments of ``DistanceReading.segment_points_m``, in its row order.
+        self.segment_names: tuple[str, ...] = segment_names
+        self._segment_geoms = [
+            np.array([g for g in self._robot_geoms if names[int(model.geom_bodyid[g])] == b],
+                     dtype=np.int64) for b in segment_names
+        ]
+        bare = [b for b, g in zip(segment_names, self._segment_geoms, strict=True)
+                if g.size == 0]
+        if bare:
+            raise ValueError(f"segment_bodies: {bare} carry no collision geom")
         self._human_geoms = np.flatnonzero(self._geom_human >= 0)
         self._geom_human_or_none = np.append(self._geom_human, -1)
         # Rays see the geom groups of the collision geoms (3 in phri_envs) and of the static
@@ -522,6 +599,7 @@ class DepthSensingPipeline:
             publish_time_s=math.nan,
             n_human_points=0,
             n_human_points_per_sensor=(0,) * len(self.config.sensors),
+            **self._no_segment_points(),
         )
 
     def update(self, model: mujoco.MjModel, data: mujoco.MjData) -> DistanceReading:
@@ -552,7 +630,7 @@ class DepthSensingPipeline:
         t = float(data.time)
         scene = _SceneGeoms(
             model, data, self._human_geoms, self._robot_geoms, self._ee_geoms,
-            cfg.robot_filter_padding_m,
+            cfg.robot_filter_padding_m, self._segment_geoms,
         )
         candidates = self._grid_candidates(scene)
         points, humans, sensors = self._cast(
@@ -561,14 +639,19 @@ class DepthSensingPipeline:
             [self._grid_depth_per_dist[k][c] for k, c in enumerate(candidates)],
         )
         points, humans, sensors, dists = self._filter(scene, points, humans, sensors)
+        segment_dists = self._segment_distances(scene, points)
         if cfg.refine_stride_px > 0 and points.shape[0]:
-            rays, depth_per_dist = self._refine_rays(points, sensors, dists)
+            near = [dists] + ([segment_dists.min(axis=0)] if segment_dists.shape[0] else [])
+            rays, depth_per_dist = self._refine_rays(points, sensors, near)
             p2, h2, s2 = self._cast(model, data, rays, depth_per_dist)
             p2, h2, s2, d2 = self._filter(scene, p2, h2, s2)
             points = np.concatenate([points, p2])
             humans = np.concatenate([humans, h2])
             sensors = np.concatenate([sensors, s2])
             dists = np.concatenate([dists, d2])
+            segment_dists = np.concatenate(
+                [segment_dists, self._segment_distances(scene, p2)], axis=1)
+        segment_points, segment_valid, segment_d = self._segment_points(points, segment_dists)
         per_sensor = np.bincount(sensors, minlength=len(cfg.sensors))
         n_points = int(points.shape[0])
         if n_points:
@@ -603,7 +686,49 @@ class DepthSensingPipeline:
             true_distance_m=true_distance,
             error_m=error,
             nearest_point_visible=visible,
+            segment_points_m=segment_points,
+            segment_points_valid=segment_valid,
+            segment_distances_m=segment_d,
         )
+
+    def _no_segment_points(self) -> dict[str, FloatArray | NDArray[np.bool_]]:
+        """The segment fields of a reading without human points."""
+        shape = (len(self._segment_geoms), self.config.points_per_segment)
+        return {"segment_points_m": np.zeros((*shape, 3)),
+                "segment_points_valid": np.zeros(shape, dtype=bool),
+                "segment_distances_m": np.full(shape, math.inf)}
+
+    def _segment_distances(self, scene: _SceneGeoms, points: FloatArray) -> FloatArray:
+        """(S, n) distance of each human point to each segment's geoms (m)."""
+        out = np.empty((len(scene.segments), points.shape[0]))
+        for k, (types, size, pos, mat) in enumerate(scene.segments):
+            out[k] = points_to_geoms_distance_m(points, types, size, pos, mat)
+        return out
+
+    def _segment_points(
+        self, points: FloatArray, segment_dists: FloatArray
+    ) -> tuple[FloatArray, NDArray[np.bool_], FloatArray]:
+        """Each segment's reported points (module docstring, step 6): its nearest human
+        point, then the nearest one at least ``segment_point_separation_m`` from those
+        taken, ..., up to ``points_per_segment``, beyond the first only within
+        ``segment_points_within_m``."""
+        cfg = self.config
+        empty = self._no_segment_points()
+        out, valid, dist = (empty["segment_points_m"], empty["segment_points_valid"],
+                            empty["segment_distances_m"])
+        if points.shape[0] == 0:
+            return out, valid, dist
+        separation2 = cfg.segment_point_separation_m ** 2
+        for k in range(segment_dists.shape[0]):
+            d = segment_dists[k].copy()
+            for slot in range(cfg.points_per_segment):
+                i = int(np.argmin(d))
+                if not math.isfinite(d[i]) or (slot and d[i] >= cfg.segment_points_within_m):
+                    break
+                out[k, slot], valid[k, slot], dist[k, slot] = points[i], True, d[i]
+                gap = points - points[i]
+                d[np.einsum("ij,ij->i", gap, gap) < separation2] = math.inf
+        return out, valid, dist
 
     def _cast(
         self,
@@ -731,22 +856,29 @@ class DepthSensingPipeline:
         ]
 
     def _refine_rays(
-        self, points: FloatArray, sensors: NDArray[np.int64], dists: FloatArray
+        self, points: FloatArray, sensors: NDArray[np.int64], dists: Sequence[FloatArray]
     ) -> tuple[list[FloatArray], list[FloatArray]]:
-        """Per sensor, a dense ray patch around the pixel of its point nearest to the EE.
+        """Per sensor, a dense ray patch around the pixel of its point nearest to the EE
+        (the first distances of ``dists``) and one around its point nearest to the robot
+        (the others', when a different point).
 
         Returns world directions and z per unit length, empty for sensors without points
         or whose patch falls outside the image.
         """
         n_sensors = len(self.config.sensors)
-        # Each sensor's point nearest to the end effector: the minimum of its run (points
-        # come grouped by sensor, in sensor order).
-        which = np.unique(sensors)
-        starts = np.searchsorted(sensors, which)
-        nearest = np.array(
-            [start + int(np.argmin(dists[start:end])) for start, end in
-             zip(starts.tolist(), [*starts[1:].tolist(), sensors.size], strict=True)]
-        )
+        # Each sensor's nearest point: the minimum of its run (points come grouped by
+        # sensor, in sensor order).
+        present = np.unique(sensors)
+        starts = np.searchsorted(sensors, present)
+        ends = [*starts[1:].tolist(), sensors.size]
+        chosen: list[tuple[int, int]] = []
+        for values in dists:
+            for k, start, end in zip(present.tolist(), starts.tolist(), ends, strict=True):
+                pick = (k, start + int(np.argmin(values[start:end])))
+                if pick not in chosen:
+                    chosen.append(pick)
+        which = np.array([k for k, _ in chosen], dtype=np.int64)
+        nearest = np.array([i for _, i in chosen], dtype=np.int64)
         cam = np.einsum("sk,skj->sj", points[nearest] - self._origins[which],
                         self._rotations[which])
         focal = self._focal[which]
@@ -762,12 +894,14 @@ class DepthSensingPipeline:
         norm = np.sqrt(x * x + y * y + 1.0)
         unit = np.stack([x / norm, y / norm, 1.0 / norm], axis=-1)  # (s, p, 3)
         world = np.einsum("spk,sjk->spj", unit, self._rotations[which])
-        rays: list[FloatArray] = [np.zeros((0, 3))] * n_sensors
-        depth_per_dist: list[FloatArray] = [np.zeros(0)] * n_sensors
+        ray_parts: list[list[FloatArray]] = [[] for _ in range(n_sensors)]
+        depth_parts: list[list[FloatArray]] = [[] for _ in range(n_sensors)]
         for row, k in enumerate(which.tolist()):
             mask = inside[row]
-            rays[k] = world[row][mask]
-            depth_per_dist[k] = unit[row, :, 2][mask]
+            ray_parts[k].append(world[row][mask])
+            depth_parts[k].append(unit[row, :, 2][mask])
+        rays = [np.concatenate(r) if r else np.zeros((0, 3)) for r in ray_parts]
+        depth_per_dist = [np.concatenate(z) if z else np.zeros(0) for z in depth_parts]
         return rays, depth_per_dist
 
     def _visible(self, model: mujoco.MjModel, data: mujoco.MjData, point_m: FloatArray) -> bool:
