@@ -44,6 +44,7 @@ nav:
   - Benchmark your own controller: plugins.md
   - Training an adversary: adversary.md
   - Red-teaming by search: redteam.md
+  - Speed and vector envs: speed.md
   - Adding a robot or a scenario: extending.md
   - Sources:
       - sources/index.md
@@ -65,4 +66,7 @@ nav:
       - reference/energy_shield.md
       - reference/scenarios.md
       - reference/phri_bench.md
+      - reference/substeps.md
+      - reference/limb_springs.md
+      - reference/vector.md
   - Reference results: results/summary.md

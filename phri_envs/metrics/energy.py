@@ -16,6 +16,25 @@ Kinetic energy toward the human, eqs. (2) and (7)
     (``point="robot"``): for the KR5, whose links pass close to a co-worker, the nearest
     link can matter more than the tool.
 
+Ground truth of every segment toward every nearby human point (``info``)
+    ``kinetic_energy_j`` is the largest eq. (7) over the pairs (robot segment i, human
+    point j): for each robot collision geom, the nearest point of each of its
+    ``EnergyConfig.nearby_points_per_segment`` (4) nearest human collision geoms closer than
+    ``nearby_distance_m`` (7 m), and always of its nearest one
+    (``metrics.distance.NearestDistance.nearby_pairs``): the nearest points of the nearby
+    human parts, among which the nearest point jumps; C and n from MuJoCo's narrow
+    phase (the two closest points), v from ``cvel``, M from ``mj_solveM``, all at the
+    state the step ended on. ``kinetic_energy_limit_ratio`` is the largest
+    ``E_ij / E_c_limit(d_ij)`` over the same pairs, E_c_limit the paper's eqs. (9)-(10)
+    with its parameters (``control.energy_qp.kinetic_energy_limits_j``, E_safe = 0.02 J,
+    K = 0.4 J/m, d_safe = 0.3 m, d_max = 7 m) at the true distance d_ij: the bound the
+    paper states, judged on the simulator, whatever controller runs. Every robot segment
+    counts (the paper's eq. (2) is written per segment i; its experiment bounded the end
+    effector alone). A controller's own view of the same quantities (its model, its sensed
+    points) is not this: ``EnergyShield`` reports it under ``shield_*`` keys.
+    (``EnergyConfig.point`` keeps the single point C on the end effector, the paper's
+    choice, for :class:`KineticEnergy` users; ``info`` no longer reads it.)
+
 Potential energy in contact, eq. (8)
     As extracted, ``S_p = E_p|k = -m_eq^{EE,*} Xddot_C|k^{EE,*} || X_C|k - X*_C|k ||``:
     the force driving the contact point C toward its desired position X* (eq. 5: the
@@ -77,17 +96,25 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from phri_envs.control.energy_qp import kinetic_energy_limits_j
 from phri_envs.metrics.contacts import ContactMonitor, PairContact
+from phri_envs.metrics.distance import NearbyPairs
+from phri_envs.sim.substeps import Substeps
 
 __all__ = [
     "EnergyConfig",
     "ImpactDissipation",
     "ImpactEnergy",
     "KineticEnergy",
+    "LiveKinematics",
+    "PairEnergies",
+    "PairKinematics",
+    "RecordedKinematics",
     "contact_force_on_human_n",
     "contact_normal_robot_to_human",
     "equivalent_mass_kg",
     "kinetic_energy_toward",
+    "pair_kinetic_energies",
     "point_velocity_jacobian",
     "point_velocity_m_s",
     "potential_energy_j",
@@ -107,15 +134,30 @@ class EnergyConfig:
             (``RobotSpec.end_effector_bodies``, given to ``SafetyMetrics``).
         impact_window_s: Latest "just after" of an impact (its compression phase), s
             after onset.
+        nearby_distance_m: human geoms closer than this to a robot geom (m) can count as
+            nearby for ``kinetic_energy_j`` and ``kinetic_energy_limit_ratio`` (module
+            docstring); 7 m, the LWR4 energy paper's d_max, beyond which its limit (9)-(10)
+            no longer changes.
+        nearby_points_per_segment: of those, the nearest this many per robot geom (the
+            nearest parts of the people around it: a hand, a forearm, the chest ...).
     """
 
     point: str = "ee"
     end_effector_bodies: tuple[str, ...] | None = None
     impact_window_s: float = 0.1
+    nearby_distance_m: float = 7.0
+    nearby_points_per_segment: int = 4
 
     def __post_init__(self) -> None:
         if self.point not in ("ee", "robot"):
             raise ValueError(f"point must be one of 'ee', 'robot'; got {self.point!r}")
+        if isinstance(self.nearby_points_per_segment, bool) or not isinstance(
+                self.nearby_points_per_segment, int) or self.nearby_points_per_segment < 1:
+            raise ValueError(f"nearby_points_per_segment: must be an integer >= 1, got "
+                             f"{self.nearby_points_per_segment!r}")
+        if not (0.0 <= self.nearby_distance_m < math.inf):
+            raise ValueError(f"nearby_distance_m: must be >= 0 and finite, got "
+                             f"{self.nearby_distance_m!r}")
         if not (0.0 < self.impact_window_s < math.inf):
             raise ValueError(
                 f"impact_window_s must be a positive finite number, got {self.impact_window_s!r}"
@@ -217,6 +259,93 @@ def kinetic_energy_toward(
     return KineticEnergy(0.5 * mass * approach * approach, mass, speed)
 
 
+@dataclass(frozen=True, eq=False)
+class PairEnergies:
+    """Eq. (7) of each (robot segment, human point) pair (:func:`pair_kinetic_energies`).
+
+    Attributes:
+        robot_body: robot body of each pair (k,).
+        energy_j: ``1/2 m_eq max(v, 0)^2`` (k,), J.
+        limit_j: eqs. (9)-(10) at the pair's distance (k,), J.
+        equivalent_mass_kg: m_eq at C along n (k,), kg (inf: C cannot move along n).
+        speed_toward_m_s: v of C along n (k,), m/s.
+    """
+
+    robot_body: NDArray[np.int64]
+    energy_j: FloatArray
+    limit_j: FloatArray
+    equivalent_mass_kg: FloatArray
+    speed_toward_m_s: FloatArray
+
+    @property
+    def ratio(self) -> FloatArray:
+        """``energy_j / limit_j`` per pair."""
+        return self.energy_j / self.limit_j
+
+    def max_energy_j(self) -> float:
+        """The largest energy (0 without pairs), J."""
+        return float(self.energy_j.max()) if self.energy_j.size else 0.0
+
+    def max_ratio(self) -> float:
+        """The largest ratio to the limit (0 without pairs)."""
+        return float(self.ratio.max()) if self.energy_j.size else 0.0
+
+
+def pair_kinetic_energies(
+    model: mujoco.MjModel, data: mujoco.MjData, pairs: NearbyPairs
+) -> PairEnergies:
+    """Eq. (7) at each pair's robot point C toward its human point, and its limit (9)-(10).
+
+    The velocity that goes with ``data``'s positions (``cvel``: after ``mj_step``, the
+    last physics step's starting state, as every positions-derived quantity here); m_eq
+    from ``mj_jac`` at C and ``mj_solveM``; one ``mj_solveM`` call for every pair. Pairs
+    whose two points coincide have no direction and carry 0 J.
+    """
+    count = len(pairs)
+    bodies = model.geom_bodyid[pairs.robot_geom].astype(np.int64)
+    if count == 0:
+        empty = np.zeros(0)
+        return PairEnergies(bodies, empty, empty, empty, empty)
+    directions = pairs.directions()
+    points = pairs.robot_point_m
+    # Per body: the Jacobian of its frame origin and its twist (at its centre of mass);
+    # each point's row and speed then follow by v + w x r.
+    unique, index = np.unique(bodies, return_inverse=True)
+    jacp = np.empty((unique.size, 3, model.nv))
+    jacr = np.empty_like(jacp)
+    twist = np.empty((unique.size, 6))
+    for k, body in enumerate(unique.tolist()):
+        mujoco.mj_jacBody(model, data, jacp[k], jacr[k], body)
+        mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_BODY, body, twist[k], 0)
+    r_origin = points - data.xpos[unique][index]
+    # n . (w x r) = w . (r x n)
+    j_c = (np.einsum("pi,pij->pj", directions, jacp[index])
+           + np.einsum("pi,pij->pj", _cross_rows(r_origin, directions), jacr[index]))
+    r_com = points - data.xipos[unique][index]
+    w, v = twist[index, :3], twist[index, 3:]
+    speed = np.einsum("pi,pi->p", directions, v + _cross_rows(w, r_com))
+    solution = np.empty_like(j_c)
+    mujoco.mj_solveM(model, data, solution, j_c)
+    inverse = np.einsum("ij,ij->i", j_c, solution)
+    movable = inverse > 1e-12
+    mass = np.where(movable, 1.0 / np.where(movable, inverse, 1.0), math.inf)
+    approach = np.maximum(speed, 0.0)
+    energy = np.where(movable, 0.5 * np.where(movable, mass, 0.0) * approach**2, 0.0)
+    limit = kinetic_energy_limits_j(pairs.distance_m)
+    return PairEnergies(bodies, energy, limit, mass, speed)
+
+
+#: The Levi-Civita symbol: (a x b)_i = eps_ijk a_j b_k.
+_LEVI_CIVITA = np.zeros((3, 3, 3))
+_LEVI_CIVITA[0, 1, 2] = _LEVI_CIVITA[1, 2, 0] = _LEVI_CIVITA[2, 0, 1] = 1.0
+_LEVI_CIVITA[0, 2, 1] = _LEVI_CIVITA[2, 1, 0] = _LEVI_CIVITA[1, 0, 2] = -1.0
+
+
+def _cross_rows(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Row-wise cross products of two (k, 3) arrays, one einsum (np.cross is slow here)."""
+    return np.einsum("ijk,pj,pk->pi", _LEVI_CIVITA, a, b)
+
+
 def contact_force_on_human_n(
     model: mujoco.MjModel, data: mujoco.MjData, pair: PairContact
 ) -> FloatArray:
@@ -256,6 +385,89 @@ def potential_energy_j(
     if length < 1e-12:
         return 0.0
     return max(float(np.asarray(force_on_human_n) @ offset) / length, 0.0) * length
+
+
+class PairKinematics:
+    """Where a contact pair's position, normal and eq. (7) quantities are read at one
+    physics step: :class:`LiveKinematics` (``MjData`` after that step's ``mj_step``) or
+    :class:`RecordedKinematics` (a substep recorded by ``phri_envs.sim.substeps``)."""
+
+    def point_normal(self, pair: PairContact) -> tuple[FloatArray, FloatArray]:
+        """Contact position (world, m) and unit normal from the robot into the human."""
+        raise NotImplementedError
+
+    def state(self, pair: PairContact) -> tuple[KineticEnergy, float]:
+        """Eq. (7) at the pair's point along its normal, and the separation speed (m/s)."""
+        raise NotImplementedError
+
+    def body_pose(self, body: int) -> tuple[FloatArray, FloatArray]:
+        """A robot body's position (world, m) and 3 x 3 rotation at that step."""
+        raise NotImplementedError
+
+
+class LiveKinematics(PairKinematics):
+    """From ``data`` right after the physics step's ``mj_step``: its contacts, and the
+    velocities and positions that step started from (``cvel``, ``xpos``, ``qLD``)."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        self.model, self.data = model, data
+
+    def point_normal(self, pair: PairContact) -> tuple[FloatArray, FloatArray]:
+        if pair.pos_m is not None and pair.normal_robot_to_human is not None:
+            return pair.pos_m, pair.normal_robot_to_human
+        return (self.data.contact.pos[pair.contact_index],
+                contact_normal_robot_to_human(self.data, pair))
+
+    def state(self, pair: PairContact) -> tuple[KineticEnergy, float]:
+        """Velocities from ``cvel`` (:func:`point_velocity_m_s`): after ``mj_step`` those the
+        step started from, before any force of this step acted, consistent with the
+        positions the contact was found at."""
+        model, data = self.model, self.data
+        point, normal = self.point_normal(pair)
+        j_robot = point_velocity_jacobian(model, data, pair.robot_body, point, normal)
+        v_robot = point_velocity_m_s(model, data, pair.robot_body, point)
+        v_human = point_velocity_m_s(model, data, pair.segment_body, point)
+        speed = float(normal @ v_robot)
+        separation = float(normal @ (v_human - v_robot))
+        return _kinetic(speed, equivalent_mass_kg(model, data, j_robot)), separation
+
+    def body_pose(self, body: int) -> tuple[FloatArray, FloatArray]:
+        return self.data.xpos[body], self.data.xmat[body].reshape(3, 3)
+
+
+class RecordedKinematics(PairKinematics):
+    """At recorded substep ``k``: the pair's own recorded point, normal and separation
+    speed; the robot's kinematics and mass matrix at its recorded joint state
+    (``Substeps.robot_data``), the velocity ``J_C q_dot`` of that state."""
+
+    def __init__(self, model: mujoco.MjModel, substeps: Substeps, k: int) -> None:
+        self.model, self.substeps, self.k = model, substeps, k
+
+    def point_normal(self, pair: PairContact) -> tuple[FloatArray, FloatArray]:
+        assert pair.pos_m is not None and pair.normal_robot_to_human is not None
+        return pair.pos_m, pair.normal_robot_to_human
+
+    def state(self, pair: PairContact) -> tuple[KineticEnergy, float]:
+        point, normal = self.point_normal(pair)
+        if pair.robot_body < 0:  # not resolved (sim.substeps): no robot point to evaluate
+            return KineticEnergy(0.0, math.inf, 0.0), pair.separation_m_s
+        data = self.substeps.robot_data(self.k)
+        j_robot = point_velocity_jacobian(self.model, data, pair.robot_body, point, normal)
+        speed = float(j_robot @ data.qvel)
+        kinetic = _kinetic(speed, equivalent_mass_kg(self.model, data, j_robot))
+        return kinetic, pair.separation_m_s
+
+    def body_pose(self, body: int) -> tuple[FloatArray, FloatArray]:
+        data = self.substeps.robot_data(self.k)
+        return data.xpos[body], data.xmat[body].reshape(3, 3)
+
+
+def _kinetic(speed_m_s: float, mass_kg: float) -> KineticEnergy:
+    """Eq. (7) of a speed toward the human and an equivalent mass."""
+    if math.isinf(mass_kg):
+        return KineticEnergy(0.0, mass_kg, speed_m_s)
+    approach = max(speed_m_s, 0.0)
+    return KineticEnergy(0.5 * mass_kg * approach * approach, mass_kg, speed_m_s)
 
 
 @dataclass(frozen=True)
@@ -332,7 +544,8 @@ class ImpactDissipation:
 
     Args:
         monitor: The contact monitor whose events these are (call its ``after_substep``
-            first, then this one's, after every physics step). Eq. (7) is evaluated on the
+            first, then this one's, after every physics step; or its ``observe_substeps``,
+            then this one's, after a control step's substeps). Eq. (7) is evaluated on the
             body of each contact's robot geom.
         config: Parameters.
     """
@@ -351,35 +564,32 @@ class ImpactDissipation:
         """Update the impacts after the monitor's ``after_substep`` of the same step."""
         pairs = self.monitor.pairs
         if pairs or self._active:
-            self._update(model, data, pairs)
+            self._update(float(data.time), pairs, self.monitor.started_now,
+                         LiveKinematics(model, data))
 
-    def _state(
-        self, model: mujoco.MjModel, data: mujoco.MjData, pair: PairContact
-    ) -> tuple[KineticEnergy, float]:
-        """Eq. (7) at the pair's contact along its normal, and the separation speed.
-
-        Velocities from ``cvel`` (:func:`point_velocity_m_s`): after ``mj_step`` those the
-        step started from, before any force of this step acted, consistent with the
-        positions the contact was found at.
-        """
-        point = data.contact.pos[pair.contact_index]
-        normal = contact_normal_robot_to_human(data, pair)
-        j_robot = point_velocity_jacobian(model, data, pair.robot_body, point, normal)
-        v_robot = point_velocity_m_s(model, data, pair.robot_body, point)
-        v_human = point_velocity_m_s(model, data, pair.segment_body, point)
-        speed = float(normal @ v_robot)
-        separation = float(normal @ (v_human - v_robot))
-        mass = equivalent_mass_kg(model, data, j_robot)
-        if math.isinf(mass):
-            return KineticEnergy(0.0, mass, speed), separation
-        approach = max(speed, 0.0)
-        return KineticEnergy(0.5 * mass * approach * approach, mass, speed), separation
+    def observe_substeps(self, model: mujoco.MjModel, data: mujoco.MjData,
+                         substeps: Substeps) -> None:
+        """Update the impacts over a control step's substeps, after the monitor's
+        ``observe_substeps`` (its ``substep_pairs``): the same as :meth:`after_substep` at
+        every substep, computed only where there are contacts or open impacts."""
+        last = substeps.n - 1
+        previous = -1
+        for k, t, pairs, started in self.monitor.substep_pairs:
+            if k > previous + 1 and self._active:
+                self._update(t, (), (), LiveKinematics(model, data))  # contact lost between
+            kinematics = (LiveKinematics(model, data) if k == last
+                          else RecordedKinematics(model, substeps, k))
+            self._update(t, pairs, started, kinematics)
+            previous = k
+        if previous < last and self._active:
+            self._update(float(data.time), (), (), LiveKinematics(model, data))
 
     def _update(
-        self, model: mujoco.MjModel, data: mujoco.MjData, pairs: tuple[PairContact, ...]
+        self, t: float, pairs: tuple[PairContact, ...], started_now: tuple[int, ...],
+        kinematics: PairKinematics,
     ) -> None:
-        t = float(data.time)
-        started = set(self.monitor.started_now)
+        started = set(started_now)
+
         largest: dict[int, PairContact] = {}
         for pair in pairs:
             best = largest.get(pair.event_id)
@@ -387,7 +597,7 @@ class ImpactDissipation:
                 largest[pair.event_id] = pair
         for event_id, pair in largest.items():
             if event_id in started:
-                before, separation = self._state(model, data, pair)
+                before, separation = kinematics.state(pair)
                 region = self.monitor.region_of_geom(pair.human_geom)
                 impact = _Impact(event_id, t, before, separation, pair, region)
                 self._active[event_id] = impact
@@ -399,7 +609,7 @@ class ImpactDissipation:
                 continue
             impact.peak_f = max(impact.peak_f, pair.force_n)
             impact.peak_ratio = max(impact.peak_ratio, pair.iso_force_ratio)
-            now, separation = self._state(model, data, pair)
+            now, separation = kinematics.state(pair)
             t0, speed0, mass0, separation0 = impact.previous
             if separation >= 0.0:
                 # Full compression between the previous step and this one.

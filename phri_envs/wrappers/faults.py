@@ -25,8 +25,9 @@ window), and a burst lasts ``burst_cycles`` cycles. Kinds, and what they do whil
   previous observation again (stale).
 - :class:`DistanceDropout` (LWR4): the distance sensing fails: nobody is seen
   (``mode="occlusion"``: the robot's d_max, 7 m, a zero direction and no sensed point,
-  ``human_point_valid`` 0, as when the human is hidden) or the previous reading (distance,
-  direction and point) is delivered again (``mode="stale"``).
+  ``human_point_valid`` 0 and no per-segment points, as when the human is hidden) or the
+  previous reading (distance, direction, point and per-segment points) is delivered again
+  (``mode="stale"``).
 - :class:`QPSolverFailure` (LWR4 with ``EnergyShield``): the QP backend raises, in the
   shield's solve and in its braking fallback's (the command is then the clipped brake of
   ``control.energy_qp``). The shield sits above this wrapper, so route its QP through the
@@ -394,6 +395,11 @@ class FaultInjection(gym.Wrapper, gym.utils.RecordConstructorArgs):
                     if "human_point_m" in obs:
                         obs["human_point_m"] = np.zeros(3, dtype=np.float32)
                         obs["human_point_valid"] = np.zeros(1, dtype=np.float32)
+                    if "segment_human_points_valid" in obs:  # the per-segment points too
+                        obs["segment_human_points_m"] = np.zeros_like(
+                            obs["segment_human_points_m"])
+                        obs["segment_human_points_valid"] = np.zeros_like(
+                            obs["segment_human_points_valid"])
                 else:
                     for key in _SENSING_KEYS:
                         if key in obs:
@@ -412,7 +418,9 @@ class FaultInjection(gym.Wrapper, gym.utils.RecordConstructorArgs):
 #: observation's ``human_point_m``.
 _POINT_KEY = "sensed_human_point_m"
 #: The observation entries of the distance sensing.
-_SENSING_KEYS = ("human_distance_m", "human_direction", "human_point_m", "human_point_valid")
+_SENSING_KEYS = ("human_distance_m", "human_direction", "human_point_m", "human_point_valid",
+                 "segment_human_points_m", "segment_human_points_valid",
+                 "segment_human_points_age_s")
 
 
 class _FailingBackendQP(EnergyQP):
