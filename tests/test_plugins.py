@@ -387,3 +387,30 @@ def test_the_docs_example_runs_beside_paper_on_the_same_seeds(tmp_path: Path) ->
     assert stop["ee_collision"]["true_positives"] == 1
     assert stop["body_collision"]["true_positives"] == 0
     assert stop["body_collision"]["false_negatives"] >= 1
+
+
+def test_energy_links_puts_a_plugin_beside_the_papers_variants(
+        monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    """main's ``energy_links`` suite (one segment here): the plug-in plays the same case as a
+    column of its own, and the paper's variants are those of a run without it."""
+    from baselines import suite_energy_links as links
+    from phri_envs.bench.controllers import check_controllers
+
+    monkeypatch.syspath_prepend(str(EXAMPLES))
+    monkeypatch.setattr(links, "QUICK_SEGMENTS", ("tool",))
+    slow = check_controllers(resolve_controllers(["slow_near=my_controllers:slow_near"]),
+                             ["lwr4"]).controllers
+    alone = links.run(SuiteOptions(quick=True, seeds=(0,), workers=1, out_dir=tmp_path))
+    both = links.run(SuiteOptions(quick=True, seeds=(0,), workers=1, out_dir=tmp_path,
+                                  controllers=slow))
+    paper = [r for r in both.rows if r["controller"] == "paper"]
+    assert paper == alone.rows and [r["variant"] for r in paper] == ["end_effector", "segments"]
+    mine = [r for r in both.rows if r["controller"] == "slow_near"]
+    assert [(r["kind"], r["segment"], r["variant"]) for r in mine] == [
+        ("block", "tool", "slow_near")]
+    assert both.data["controllers"]["paper"] == alone.data["controllers"]["paper"]
+    assert "slow_near: dissipated J" in both.summary_md.splitlines()[4]
+    assert "slow_near" not in alone.summary_md
+    # Capping the speed by the distance is not the energy constraint: the tool hits the hand.
+    assert mine[0]["peak_dissipated_energy_j"] > 10 * max(
+        r["peak_dissipated_energy_j"] for r in paper)
