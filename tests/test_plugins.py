@@ -414,3 +414,26 @@ def test_energy_links_puts_a_plugin_beside_the_papers_variants(
     # Capping the speed by the distance is not the energy constraint: the tool hits the hand.
     assert mine[0]["peak_dissipated_energy_j"] > 10 * max(
         r["peak_dissipated_energy_j"] for r in paper)
+
+
+def test_a_builtin_by_name_is_one_line_and_fails_as_a_plugin(
+        fake_suites: None, monkeypatch: pytest.MonkeyPatch, tmp_path: Path,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    """What ``learned`` will be: one entry of ``BUILTIN_CONTROLLERS``, run by its name; its
+    failure is its own (exit 2, paper's results written), not the suite's."""
+    from phri_envs.bench import controllers
+
+    monkeypatch.setitem(controllers.BUILTIN_CONTROLLERS, "mine",
+                        Controller("mine", f"{HERE}:kr5_only", robots=("kr5",)))
+    monkeypatch.setitem(controllers.BUILTIN_CONTROLLERS, "broken",
+                        Controller("broken", f"{HERE}:fails_later", robots=("kr5",)))
+    assert cli.main(["--seeds", "0", "--workers", "1", "--out", str(tmp_path),
+                     "--controller", "mine", "--controller", "broken"]) == 2
+    err = capsys.readouterr().err
+    assert "--controller broken: suite kr5fake: RuntimeError: my policy broke" in err
+    kr5 = json.loads((tmp_path / "kr5fake.json").read_text())
+    assert [r["controller"] for r in kr5["rows"]] == ["paper", "mine"]
+    lwr4 = json.loads((tmp_path / "lwr4fake.json").read_text())
+    assert lwr4["controllers"]["mine"]["status"] == "skipped"
+    with pytest.raises(ValueError, match="'mine' is a built-in controller"):
+        parse_controller("mine=some_module:factory")

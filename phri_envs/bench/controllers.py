@@ -144,8 +144,9 @@ def paper(env: gym.Env) -> tuple[gym.Env, Policy]:
     """The papers' full systems: the robot's paper shield around ``env``, driven by its
     paper policy (``phri_envs.control.paper_policy``). The shield is the first robot side of
     ``RobotSpec.adversary_controllers`` (the KR5: ``DetectorShield``, Mariotti et al.'s
-    supervisor; the LWR4: ``EnergyShield``, the energy paper's constraints); a robot whose
-    first side is unshielded gets the policy alone.
+    supervisor; the LWR4: ``EnergyShield``, the energy paper's constraints, with its default
+    ``EnergyQPParams``: on every segment); a robot whose first side is unshielded gets the
+    policy alone.
 
     Raises:
         WrongRobotError: the robot has no paper policy.
@@ -192,7 +193,8 @@ class Controller:
         robots: the robot names it applies to (``()``: none of those checked); None: the
             factory's ``robots`` attribute, else every robot (then :func:`check_controllers`
             finds them by trying).
-        builtin: one of :data:`BUILTIN_CONTROLLERS` (its failures are a suite's failures).
+        builtin: the papers' own system (``paper``, and the suites' variants of it): its
+            failures are a suite's failures, and it is not probed before the run.
 
     Raises:
         ValueError: a bad name, factory or robot name, naming the argument.
@@ -346,7 +348,9 @@ def _check_robot_names(robots: tuple[str, ...], argument: str, allow_empty: bool
 #: The papers' full systems (:func:`paper`).
 PAPER = Controller("paper", "phri_envs.bench.controllers:paper", builtin=True)
 #: Controllers known by name, ``paper`` first. A new built-in is one line here (its
-#: factory's module imported only when it runs).
+#: factory's module imported only when it runs), without ``builtin=True`` (that is for
+#: ``paper``, whose failure is the suite's): e.g. ``"learned": Controller("learned",
+#: "phri_envs.shields.learned_detector:learned_controller", robots=("kr5",))``.
 BUILTIN_CONTROLLERS: dict[str, Controller] = {
     "paper": PAPER,
 }
