@@ -10,6 +10,8 @@ import pytest
 
 from phri_envs.robots.kr5 import KR5Interface, KR5InterfaceParams
 from phri_envs.robots.model import RobotModel
+from phri_envs.robots.registry import make_world
+from phri_envs.sim.limb_springs import SpringFrame
 from phri_envs.sim.world import World
 
 CYCLE_STEPS = 12  # 12 ms at the 1 ms physics step
@@ -17,7 +19,7 @@ HAND = "human0/hand_right"
 
 
 def make(params: KR5InterfaceParams | None = None, seed: int = 0) -> tuple[World, KR5Interface]:
-    world = World("kr5")
+    world = make_world("kr5")
     world.reset()
     robot = KR5Interface(world, params)
     robot.reset(np.random.default_rng(seed))
@@ -69,14 +71,11 @@ def palm_facing(normal: np.ndarray, along: np.ndarray) -> np.ndarray:
 def place_hand(world: World, position: np.ndarray, quat: np.ndarray) -> int:
     """Put the free hand and its target at a pose; returns the target's mocap id."""
     model, data = world.model, world.data
-    joint = model.body(HAND).jntadr[0]
-    adr = model.jnt_qposadr[joint]
-    data.qpos[adr : adr + 3] = position
-    data.qpos[adr + 3 : adr + 7] = quat
-    data.qvel[model.jnt_dofadr[joint] : model.jnt_dofadr[joint] + 6] = 0.0
+    SpringFrame.of(model, model.body(HAND).id).set_pose(data, position, quat)
     mocap = int(model.body(f"{HAND}_target").mocapid[0])
     data.mocap_pos[mocap] = position
     data.mocap_quat[mocap] = quat
+    world.prepare_physics()
     mujoco.mj_forward(model, data)
     return mocap
 
@@ -119,7 +118,7 @@ def test_currents_are_never_negative_under_random_motion() -> None:
 )
 def test_currents_at_rest_reflect_the_gravity_load(q: tuple[float, ...]) -> None:
     """|i_j| = |g_j(q)| / k_m,j up to what Coulomb friction may hold (frictionloss / k_m)."""
-    world = World("kr5")
+    world = make_world("kr5")
     world.reset()
     world.data.qpos[world.qpos_adr] = q
     world.data.act[:6] = q

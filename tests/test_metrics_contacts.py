@@ -14,16 +14,17 @@ import mujoco
 import numpy as np
 import pytest
 
+from phri_envs.core.iso_ts15066 import permissible_force_n
 from phri_envs.metrics.contacts import ContactMonitor, ContactMonitorConfig
-from phri_envs.metrics.iso_ts15066 import permissible_force_n
+from phri_envs.robots.registry import make_world
 from phri_envs.sim.world import World
 from tests.test_metrics_support import (
     HAND,
     HAND_GEOM,
     aim_hand,
     clearance_to_other_robot_geoms,
-    free_joint_address,
     move_human,
+    segment_frame,
 )
 
 LINK = "link4_forearm_collision"
@@ -52,6 +53,7 @@ def _press_and_release(world: World, monitor: ContactMonitor) -> dict[str, np.nd
         data.ctrl[:] = 0.0  # the KR5's servos hold the pose
         if k % STEPS_PER_CONTROL == 0:
             monitor.begin_step()
+        world.prepare_physics()  # the hand's springs follow the moved target
         mujoco.mj_step(model, data)
         monitor.after_substep(model, data)
         if k % STEPS_PER_CONTROL == STEPS_PER_CONTROL - 1:
@@ -74,7 +76,7 @@ def _intervals(t: np.ndarray, touching: np.ndarray, merge_s: float) -> list[tupl
 
 @pytest.fixture(scope="module")
 def pressed() -> tuple[World, ContactMonitor, dict[str, np.ndarray]]:
-    world = World("kr5")
+    world = make_world("kr5")
     world.reset()
     monitor = ContactMonitor(world.model)
     return world, monitor, _press_and_release(world, monitor)
@@ -135,7 +137,7 @@ def test_each_event_starts_and_ends_in_exactly_one_control_step(
 def test_pair_forces_equal_mj_contact_force(cone: str) -> None:
     """The efc_force gather (elliptic) and the mj_contactForce fall-back (pyramidal) give
     MuJoCo's contact normal force, summed over a pair's points."""
-    world = World("kr5")
+    world = make_world("kr5")
     world.reset()
     model, data = world.model, world.data
     if cone == "pyramidal":
@@ -146,6 +148,7 @@ def test_pair_forces_equal_mj_contact_force(cone: str) -> None:
     data.mocap_pos[target] += np.array([0.0, 0.0, -0.04])  # keep pressing after the hit
     wrench = np.zeros(6)
     checked = 0
+    world.prepare_physics()  # the hand's springs follow the moved target
     for _ in range(400):
         data.ctrl[:] = 0.0
         mujoco.mj_step(model, data)
@@ -172,14 +175,14 @@ def _scripted_monitor(
     config: ContactMonitorConfig | None = None,
 ) -> tuple[World, ContactMonitor, Callable[[bool], None]]:
     """Drive a monitor through set states (mj_forward), one call per 'physics step'."""
-    world = World("kr5")
+    world = make_world("kr5")
     world.reset()
     model, data = world.model, world.data
     monitor = ContactMonitor(model, config)
     aim_hand(world, LINK, np.array([0.0, 0.0, -1.0]), 0.0, gap_m=-0.002)
-    qpos_adr, _ = free_joint_address(model, HAND)
+    qpos_adr = segment_frame(model, HAND).qpos_adr
     inside = data.qpos[qpos_adr:qpos_adr + 3].copy()
-    outside = inside + np.array([0.0, 0.0, 0.02])
+    outside = inside + segment_frame(model, HAND).axes @ np.array([0.0, 0.0, 0.02])
 
     def step(touch: bool) -> None:
         data.qpos[qpos_adr:qpos_adr + 3] = inside if touch else outside
@@ -227,7 +230,7 @@ def test_immovable_segments_are_quasi_static_from_onset() -> None:
     """Pelvis and legs hang on the kinematic base: they cannot recoil, so no transient
     limit (MuJoCo makes no contact between two bodies without dofs, so they can only meet
     moving links: here link 1)."""
-    world = World("kr5")
+    world = make_world("kr5")
     world.reset()
     model, data = world.model, world.data
     mujoco.mj_forward(model, data)
@@ -256,7 +259,7 @@ def test_immovable_segments_are_quasi_static_from_onset() -> None:
 
 
 def test_no_human_contact_no_pairs() -> None:
-    world = World("lwr4")
+    world = make_world("lwr4")
     world.reset()
     monitor = ContactMonitor(world.model)
     monitor.begin_step()

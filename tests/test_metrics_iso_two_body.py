@@ -41,20 +41,20 @@ import mujoco
 import numpy as np
 import pytest
 
+from phri_envs.core.iso_ts15066 import reduced_mass_kg
 from phri_envs.metrics.contacts import ContactMonitor
 from phri_envs.metrics.energy import equivalent_mass_kg, point_velocity_jacobian
-from phri_envs.metrics.iso_ts15066 import reduced_mass_kg
 from phri_envs.robots.model import RobotModel
+from phri_envs.robots.registry import make_world
 from phri_envs.sim.contact_model import CONTACT_DAMPING_RATIO
-from phri_envs.sim.world import World
 from tests.test_metrics_support import (
     HAND,
     HAND_GEOM,
     HAND_MASS_KG,
     aim_hand,
     clearance_to_other_robot_geoms,
-    free_joint_address,
     hold_robot,
+    segment_frame,
 )
 
 SPEEDS_M_S = (0.5, 1.0, 1.5)
@@ -65,7 +65,7 @@ def _strike(
 ) -> dict[str, float]:
     """Throw the free hand at ``target_geom`` (``approach`` None: straight down across
     the geom's axis); energies and forces of the impact."""
-    world = World(robot)
+    world = make_world(robot)
     world.reset()
     model, data = world.model, world.data
     if fixed:
@@ -82,7 +82,7 @@ def _strike(
     clearance = clearance_to_other_robot_geoms(world, target_geom)
     robot_model = RobotModel.for_robot(robot)
     monitor = ContactMonitor(model)
-    _, hand_dofs = free_joint_address(model, HAND)
+    hand_dofs = segment_frame(model, HAND).dof_adr
     dofs = np.r_[world.dof_adr, np.arange(hand_dofs, hand_dofs + 6)]
     M = np.zeros((model.nv, model.nv))
     kinetic, force = [], []

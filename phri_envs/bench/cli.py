@@ -1,10 +1,19 @@
-"""``phri-bench``: run the benchmark suites of ``baselines/`` and write their results.
+"""``phri-bench``: run the benchmark suites and write their results.
 
-A suite is a module ``baselines.suite_<name>`` with ``run(options) -> SuiteResult``
-(``phri_envs.bench.suite``); suites are found by module name, so a new one appears as soon as
-its module exists. ``KNOWN_SUITES`` are the suites the project plans; one whose module is
-missing is reported as unavailable. A suite module may set ``QUICK_DEFAULT = False`` to stay
-out of the default selection (it then runs only when named with ``--suite``).
+A suite is a module with ``run(options) -> SuiteResult`` (``phri_envs.bench.suite``),
+registered under a name in the Python entry-point group ``phri_envs.suites`` (:data:`SUITE_GROUP`),
+so the library never imports a suite package by name and any installed package can add
+suites. The project's own (``baselines/suite_<name>.py``) are registered in its
+``pyproject.toml``, one line each::
+
+    [project.entry-points."phri_envs.suites"]
+    paper = "baselines.suite_paper"
+
+(a new entry appears after ``pip install -e .``, which ``make`` runs when ``pyproject.toml``
+changes). ``KNOWN_SUITES`` are the suites the project plans, in the order they run; one
+without an entry point is reported as unavailable. A suite module may set
+``QUICK_DEFAULT = False`` to stay out of the default selection (it then runs only when named
+with ``--suite``).
 
 Usage (from anywhere, once installed; ``make bench`` runs the quick default)::
 
@@ -12,45 +21,70 @@ Usage (from anywhere, once installed; ``make bench`` runs the quick default)::
     phri-bench --suite paper --suite perf   # just these
     phri-bench --full --seeds 0-19 --workers 2 --out out/bench-full
     phri-bench --list                       # the suites and whether they are available
+    phri-bench --backend ray --workers 8    # episodes as Ray tasks (local instance)
+    phri-bench --backend ray --address auto # ... on a running Ray cluster
+    phri-bench --controller mine=my_module:my_factory   # your controller beside the papers'
+
+Controllers (``phri_envs.bench.controllers``): ``--controller NAME=module:factory``
+(repeatable) adds a controller plug-in, a factory ``env -> (env, policy)`` importable from
+``PYTHONPATH``; a built-in by its name (``--list`` shows them). ``paper``, the papers' own
+systems, always runs first; every suite that runs controllers runs each one that applies to
+its robots on the same scenarios and seeds and puts them side by side. Before any suite
+starts each plug-in is imported and tried for one step on the robots of the selected suites:
+one that applies to none of them is an error; a suite whose robot it does not fit skips it,
+saying so. The CLI is a thin layer over ``phri_envs.bench.run`` (``phri_envs.bench.api``).
 
 Output folder (``--out``, default ``out/bench``): ``<suite>.csv`` (the suite's rows),
-``<suite>.json`` (rows, data, figures, timing, options), the suite's PNG figures under
-``<suite>/``, and ``summary.md``: the run's command, date, machine and git commit, a status
-table, then every suite's Markdown section with its figures.
+``<suite>.json`` (rows, data, figures, timing, options and ``provenance``: the versions of
+Python, this package and every dependency that shapes the numbers, the CPU architecture and
+the git commit the run started from; ``phri_envs.bench.provenance``), the suite's PNG figures
+under ``<suite>/``, and ``summary.md``: the run's command, date, machine, versions and git
+commit, the targets missed (every suite row whose ``verdict`` is "MISSED", as the perf suite
+gives them), a status table, then every suite's Markdown section with its figures.
 
 Exit status: 0 when every selected suite ran; 1 when a suite raised (the others still run;
 the traceback goes to stderr and the summary) or a suite named with ``--suite`` is
 unavailable; 2 on bad arguments (argparse's convention), with a message naming the argument
-and the valid values.
+and the valid values, and when a controller plug-in failed: it does not import, returns the
+wrong thing, raises, or applies to none of the selected suites. A failed controller is one
+line on stderr (``phri-bench: --controller NAME: ...``; its traceback goes to the summary),
+and the other controllers' results are written.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import dataclasses
 import datetime as _dt
 import importlib
+import importlib.metadata
 import json
 import math
 import os
-import pkgutil
 import platform
 import resource
-import subprocess
 import sys
 import time
 import traceback
 from pathlib import Path
 from typing import Any
 
+from phri_envs.bench import provenance
+from phri_envs.bench.controllers import (
+    BUILTIN_CONTROLLERS,
+    Controller,
+    ControllerFailure,
+    resolve_controllers,
+)
 from phri_envs.bench.suite import SuiteOptions, SuiteResult
 
 #: The suites the project defines, in the order they run and appear in the summary.
-KNOWN_SUITES: tuple[str, ...] = ("paper", "detection", "detection_map", "energy", "perf", "faults",
-                                 "adversary")
-#: Package that holds the suite modules.
-SUITE_PACKAGE = "baselines"
+KNOWN_SUITES: tuple[str, ...] = ("paper", "detection", "detection_map", "energy",
+                                 "energy_links", "perf", "faults", "adversary", "redteam")
+#: Entry-point group under which suites are registered (``name = "module"``).
+SUITE_GROUP = "phri_envs.suites"
 #: Default episode seeds: quick and ``--full``.
 QUICK_SEEDS: tuple[int, ...] = (0, 1, 2, 3)
 FULL_SEEDS: tuple[int, ...] = tuple(range(20))
@@ -66,32 +100,35 @@ class SuiteOutcome:
     cpu_s: float = 0.0
     message: str = ""
     result: SuiteResult | None = None
+    #: ``{controller: (status, message)}``: "skipped" (not run in this suite) or "partial"
+    #: (run on some of its robots), and why.
+    controller_notes: dict[str, tuple[str, str]] = dataclasses.field(default_factory=dict)
+    controller_failures: tuple[ControllerFailure, ...] = ()
+
+
+def suite_targets() -> dict[str, str]:
+    """``{suite name: module}`` of every entry point in :data:`SUITE_GROUP`."""
+    return {ep.name: ep.value
+            for ep in importlib.metadata.entry_points(group=SUITE_GROUP)}
 
 
 def discover_suites() -> list[str]:
-    """Names of the suite modules present in ``baselines`` (``suite_<name>``)."""
-    try:
-        package = importlib.import_module(SUITE_PACKAGE)
-    except ImportError:
-        return []
-    names = [m.name[len("suite_"):] for m in pkgutil.iter_modules(package.__path__)
-             if m.name.startswith("suite_")]
+    """Names of the registered suites, the ``KNOWN_SUITES`` first in their order."""
     order = {name: i for i, name in enumerate(KNOWN_SUITES)}
-    return sorted(names, key=lambda n: (order.get(n, len(order)), n))
+    return sorted(suite_targets(), key=lambda n: (order.get(n, len(order)), n))
 
 
 def load_suite(name: str) -> Any:
-    """The suite's module, or None when ``baselines.suite_<name>`` does not exist.
+    """The suite's module, or None when no entry point of that name is registered.
 
-    An import error inside an existing suite module is not hidden: it propagates.
+    An import error inside a registered suite module is not hidden: it propagates.
     """
-    module_name = f"{SUITE_PACKAGE}.suite_{name}"
-    try:
-        return importlib.import_module(module_name)
-    except ModuleNotFoundError as error:
-        if error.name in (module_name, SUITE_PACKAGE):
-            return None
-        raise
+    target = suite_targets().get(name)
+    if target is None:
+        return None
+    module_name, _, attr = target.partition(":")
+    module = importlib.import_module(module_name)
+    return getattr(module, attr) if attr else module
 
 
 def parse_seeds(text: str) -> tuple[int, ...]:
@@ -141,20 +178,19 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--out", type=Path, default=Path("out/bench"), metavar="DIR",
                         help="output folder (default: out/bench)")
     parser.add_argument("--list", action="store_true", help="list the suites and exit")
+    parser.add_argument("--backend", choices=("local", "ray"), default="local",
+                        help="where the suites' episodes run: local (a process pool, the "
+                             "default) or ray (Ray tasks: a local Ray instance of --workers "
+                             "CPUs, or the cluster at --address)")
+    parser.add_argument("--address", default=None, metavar="ADDR",
+                        help="with --backend ray: a running Ray cluster (auto, host:port, "
+                             "ray://host:port; default RAY_ADDRESS, else a local instance)")
+    parser.add_argument("--controller", action="append", metavar="NAME=module:factory",
+                        help="a controller to run beside the papers' (repeatable): a factory "
+                             "env -> (env, policy) in a module on PYTHONPATH, or a built-in's "
+                             f"name ({', '.join(BUILTIN_CONTROLLERS)}); 'paper' always runs "
+                             "first (docs/plugins.md)")
     return parser
-
-
-def _git_commit() -> str:
-    root = Path(__file__).resolve().parents[2]
-    try:
-        out = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
-                             text=True, timeout=10, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain",
-                                "--untracked-files=no"], capture_output=True, text=True,
-                               timeout=10, check=True).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-    return out + (" (uncommitted changes)" if dirty else "")
 
 
 def _jsonable(value: Any) -> Any:
@@ -232,9 +268,41 @@ def _figure_md(figure: Path, out: Path) -> str:
     return f"![{Path(figure).stem}]({_relative(figure, out)})"
 
 
+def _controller_status(outcome: SuiteOutcome, controllers: tuple[Controller, ...],
+                       listed: tuple[Controller, ...], failures: list[ControllerFailure]
+                       ) -> dict[str, dict[str, Any]]:
+    """Each listed controller in one suite: factory, robots, status ("ran", "skipped",
+    "failed") and the message."""
+    out: dict[str, dict[str, Any]] = {}
+    usable = {c.name: c for c in controllers}
+    failed = {f.controller: f.message for f in failures if not f.suite}
+    failed.update({f.controller: f.message for f in outcome.controller_failures})
+    for c in listed:
+        entry = (usable.get(c.name) or c).describe()
+        if c.name in failed:
+            entry.update(status="failed", message=failed[c.name])
+        else:
+            status, message = outcome.controller_notes.get(c.name, ("ran", ""))
+            entry.update(status=status, message=message)
+        out[c.name] = entry
+    return out
+
+
 def write_outputs(outcomes: list[SuiteOutcome], options: SuiteOptions, out: Path,
-                  argv: list[str], total_wall_s: float) -> Path:
-    """The per-suite CSV and JSON files and ``summary.md``; returns the summary's path."""
+                  argv: list[str], total_wall_s: float, commit: str | None = None, *,
+                  controllers: tuple[Controller, ...] | None = None,
+                  failures: list[ControllerFailure] | None = None,
+                  listed: tuple[Controller, ...] | None = None) -> Path:
+    """The per-suite CSV and JSON files and ``summary.md``; returns the summary's path.
+
+    ``commit``: the git commit the run started from (default: taken now). ``controllers``:
+    those the run used (default ``options.controllers``), ``listed`` those asked for,
+    ``failures`` the controllers that failed.
+    """
+    made_by = provenance.record(commit)
+    controllers = options.controllers if controllers is None else controllers
+    listed = controllers if listed is None else listed
+    failures = list(failures or [])
     for o in outcomes:
         if o.result is None:
             continue
@@ -245,7 +313,10 @@ def write_outputs(outcomes: list[SuiteOutcome], options: SuiteOptions, out: Path
             "figures": [_relative(f, out) for f in r.figures],
             "summary_md": r.summary_md, "wall_s": o.wall_s, "cpu_s": o.cpu_s,
             "options": {"quick": options.quick, "seeds": list(options.seeds),
-                        "workers": options.workers},
+                        "workers": options.workers,
+                        "controllers": [c.name for c in controllers]},
+            "controllers": _controller_status(o, controllers, listed, failures),
+            "provenance": made_by,
         }
         (out / f"{o.name}.json").write_text(
             json.dumps(_jsonable(payload), indent=1, allow_nan=False) + "\n")
@@ -258,17 +329,43 @@ def write_outputs(outcomes: list[SuiteOutcome], options: SuiteOptions, out: Path
         f"- date: {_dt.datetime.now(_dt.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}",
         f"- machine: {platform.machine()}, {os.cpu_count()} CPUs, Python "
         f"{platform.python_version()}, {platform.system()} {platform.release()}",
-        f"- git commit: {_git_commit()}",
+        f"- versions: {provenance.describe(made_by)}",
+        f"- git commit: {made_by['git_commit']}",
+        "- controllers: " + ", ".join(
+            f"{c.name} (`{c.entry_point or c.factory!r}`)" for c in listed),
         f"- total wall time: {total_wall_s:.1f} s; CPU time {sum(o.cpu_s for o in outcomes):.1f} s "
         "(this process and its workers; on a loaded machine compare this, not the wall time)",
         "",
-        "| suite | status | wall (s) | CPU (s, with workers) | note |", "|---|---|---|---|---|",
     ]
+    misses = [(o.name, r) for o in outcomes if o.result is not None
+              for r in o.result.rows if r.get("verdict") == "MISSED"]
+    if misses:
+        lines += ["## Targets missed", "",
+                  "| suite | subject | case | quantity | value | target |",
+                  "|---|---|---|---|---|---|"]
+        for name, r in misses:
+            value = r.get("value")
+            shown = f"{value:.3g}" if isinstance(value, float) else str(value)
+            lines.append(f"| {name} | {r.get('subject', '')} | {r.get('case', '')} | "
+                         f"{r.get('quantity', '')} | {shown} | {r.get('target', '')} |")
+        lines.append("")
+    lines += ["| suite | status | wall (s) | CPU (s, with workers) | note |",
+              "|---|---|---|---|---|"]
     for o in outcomes:
         note = o.message.strip().splitlines()[-1] if o.message else ""
+        note = "; ".join([note] * bool(note) + [m for _, m in o.controller_notes.values()] + [
+            f"controller {f.controller!r} failed: {f.message}" for f in o.controller_failures])
         lines.append(f"| {o.name} | {o.status} | {o.wall_s:.1f} | {o.cpu_s:.1f} | "
                      f"{note.replace('|', '/')} |")
     lines.append("")
+    if failures:
+        lines += ["## Controllers that failed", ""]
+        for f in failures:
+            lines += [f"- {f.line()}"]
+            if f.traceback:
+                lines += ["", "  ```", *(f"  {t}" for t in f.traceback.rstrip().splitlines()),
+                          "  ```"]
+        lines.append("")
     for o in outcomes:
         if o.result is None:
             if o.status == "failed":
@@ -296,79 +393,53 @@ def main(argv: list[str] | None = None) -> int:
             module = load_suite(name) if name in available else None
             quick = getattr(module, "QUICK_DEFAULT", True) if module else False
             state = ("available" + ("" if quick else ", not in the quick default")
-                     if module else "unavailable (no module baselines.suite_" + name + ")")
+                     if module else f"unavailable (no entry point {name!r} in {SUITE_GROUP})")
+            robots = getattr(module, "ROBOTS", ()) if module else ()
+            state += f"; controllers on {', '.join(robots)}" if robots else ""
             print(f"{name:<10} {state}")
+        print("built-in controllers: " + ", ".join(
+            f"{name} ({c.factory})" for name, c in BUILTIN_CONTROLLERS.items()))
         return 0
     if args.suite:
         unknown = [s for s in args.suite if s not in valid]
         if unknown:
             parser.error(f"--suite: unknown {', '.join(map(repr, unknown))}; valid suites: "
                          f"{', '.join(valid)}")
-        selected = list(dict.fromkeys(args.suite))
-    else:
-        selected = list(available)
     if args.workers is not None and args.workers < 1:
         parser.error(f"--workers: must be >= 1, got {args.workers}")
     try:
         seeds = parse_seeds(args.seeds) if args.seeds else (FULL_SEEDS if args.full
                                                               else QUICK_SEEDS)
+        controllers = resolve_controllers(args.controller or [], "--controller")
     except ValueError as error:
         parser.error(str(error))
     workers = args.workers if args.workers is not None else max(1, min(os.cpu_count() or 1, 2))
     out: Path = args.out
+    commit = provenance.git_commit()  # before the run writes anything (--out may be tracked)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         parser.error(f"--out: cannot create {str(out)!r}: {error.strerror}")
 
-    from tqdm import tqdm
+    from phri_envs.bench.api import run
+    from phri_envs.bench.parallel import use_backend
 
-    outcomes: list[SuiteOutcome] = []
-    explicit_unavailable = False
-    start = time.perf_counter()
-    bar = tqdm(selected, desc="phri-bench", unit="suite", file=sys.stderr,
-               disable=os.environ.get("PHRI_BENCH_BAR", "1") == "0", dynamic_ncols=True)
-    for name in bar:
-        bar.set_postfix_str(name)
-        try:
-            module = load_suite(name)
-        except Exception:  # the module exists but does not import
-            message = traceback.format_exc()
-            print(f"phri-bench: suite {name!r} does not import:\n{message}", file=sys.stderr)
-            outcomes.append(SuiteOutcome(name, "failed", message=message))
-            continue
-        if module is None:
-            explicit_unavailable |= bool(args.suite)
-            message = f"no module {SUITE_PACKAGE}.suite_{name}"
-            tqdm.write(f"phri-bench: suite {name!r} is unavailable ({message})", file=sys.stderr)
-            outcomes.append(SuiteOutcome(name, "unavailable", message=message))
-            continue
-        if not args.suite and not getattr(module, "QUICK_DEFAULT", True):
-            outcomes.append(SuiteOutcome(name, "skipped", message="not in the default "
-                                         f"selection; run it with --suite {name}"))
-            continue
-        suite_dir = out / name
-        suite_dir.mkdir(exist_ok=True)
-        options = SuiteOptions(quick=not args.full, seeds=seeds, workers=workers,
-                               out_dir=suite_dir)
-        outcome = run_suite(name, module, options)
-        outcomes.append(outcome)
-        tqdm.write(f"phri-bench: {name}: {outcome.status} in {outcome.wall_s:.1f} s",
-                   file=sys.stderr)
-    bar.close()
-    if not args.suite:
-        for name in KNOWN_SUITES:
-            if name not in available:
-                outcomes.append(SuiteOutcome(name, "unavailable",
-                                             message=f"no module {SUITE_PACKAGE}.suite_{name}"))
-    options = SuiteOptions(quick=not args.full, seeds=seeds, workers=workers, out_dir=out)
-    summary = write_outputs(outcomes, options, out, argv, time.perf_counter() - start)
-    by_status = {status: [o.name for o in outcomes if o.status == status]
+    if args.address is not None and args.backend != "ray":
+        parser.error("--address: only with --backend ray")
+    stack = contextlib.ExitStack()
+    try:
+        stack.enter_context(use_backend(args.backend, args.address, workers))
+    except ValueError as error:  # Ray missing or the address unreachable
+        parser.error(f"--{error}")
+    with stack:
+        bench = run(suites=args.suite, controllers=controllers, seeds=seeds,
+                    quick=not args.full, workers=workers, out=out, backend=None, argv=argv,
+                    commit=commit)
+    by_status = {status: [o.name for o in bench.outcomes if o.status == status]
                  for status in ("ok", "failed", "unavailable", "skipped")}
-    print(f"phri-bench: wrote {summary}; " + "; ".join(
+    print(f"phri-bench: wrote {bench.summary}; " + "; ".join(
         f"{status}: {', '.join(names)}" for status, names in by_status.items() if names))
-    failed = by_status["failed"]
-    return 1 if failed or explicit_unavailable else 0
+    return bench.exit_status
 
 
 def console_main() -> None:

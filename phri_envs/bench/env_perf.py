@@ -8,7 +8,9 @@ Run as ``python -m phri_envs.bench.env_perf [--steps N] [--cases NAME ...]``. Ta
   ``KR5Supervisor`` at most 120 us per cycle (1 % of Tc);
 - issue 6: ``LWR4Energy-v0`` under ``EnergyShield`` driven by ``paper_policy``: at least
   3,000 steps/s with oracle distance, at least 1,000 with depth sensing;
-- issue 7: the adversary envs at least 1,500 env steps/s on 2 cores (750 per core).
+- issue 7: the adversary envs at least 1,500 env steps/s on 2 cores (750 per core);
+- the perf issue (14): the LWR4 under ``EnergyShield`` at most 2.0 times the physics time
+  with oracle distance, 3.0 with depth sensing (the KR5's 2.0 as issue 5).
 
 How it is measured. Every case runs in this process, on one core, ``steps`` env steps in
 blocks of ``block`` steps. Each block is timed twice, interleaved so that both share the
@@ -16,9 +18,10 @@ machine's load: (a) the env, each step being the policy's call and ``env.step`` 
 an episode's end are not timed); (b) the same block's physics alone, replayed with raw
 ``mujoco.mj_step`` on a second ``MjData`` of the same model: it starts from a copy of the
 env's state at the block's start and, before each control period, takes the inputs the env
-gave the physics for that period (``ctrl``, the mocap targets, ``eq_active`` and ``qvel``,
-which carries the wake-up nudges of sleeping human segments: ``phri_envs.sim.world``),
-recorded by a hook on ``World.step``. The replay is the same trajectory (same contacts,
+gave the physics for that period (``ctrl``, the mocap targets, ``eq_active``, ``qvel``,
+which carries the wake-up nudges of sleeping human segments, and the model's
+``qpos_spring``, the human limb springs' rest pose: ``phri_envs.sim.world``), recorded by a
+hook on ``World.step``. The replay is the same trajectory (same contacts,
 same solver work, same sleeping segments) without any Python; ``replay_max_qpos_error``
 reports how exactly it followed the env's (0 when bit-exact). Both are timed with CPU
 time (``time.process_time``: the machine is shared, and CPU time is what the process used)
@@ -79,10 +82,10 @@ CASES: tuple[EnvCase, ...] = (
             shield="detector", target_steps_s=4000.0, target_ratio=2.0, issue=5),
     EnvCase("lwr4_energy_oracle", "phri_envs/LWR4Energy-v0",
             {"scenario": "paper", "distance_sensing": "oracle"}, shield="energy",
-            target_steps_s=3000.0, issue=6),
+            target_steps_s=3000.0, target_ratio=2.0, issue=6),
     EnvCase("lwr4_energy_depth", "phri_envs/LWR4Energy-v0",
             {"scenario": "paper", "distance_sensing": "depth"}, shield="energy",
-            target_steps_s=1000.0, issue=6),
+            target_steps_s=1000.0, target_ratio=3.0, issue=6),
     EnvCase("kr5_adversary", "phri_envs/KR5HumanAdversary-v0",
             {"objective": "missed_detection"}, policy="random", target_steps_s=750.0, issue=7),
     EnvCase("lwr4_adversary", "phri_envs/LWR4HumanAdversary-v0",
@@ -113,7 +116,8 @@ class _PhysicsRecorder:
                 prepare()
             d = self.world.data
             self.inputs.append((d.ctrl.copy(), d.mocap_pos.copy(), d.mocap_quat.copy(),
-                                d.eq_active.copy(), d.qvel.copy()))
+                                d.eq_active.copy(), d.qvel.copy(),
+                                self.world.model.qpos_spring.copy()))
             self.n_substeps.append(n_substeps)
             self.cpu_s += time.process_time() - t0
             inner(n_substeps, after_substep)
@@ -129,16 +133,20 @@ class _PhysicsRecorder:
 def _replay(model: mujoco.MjModel, data: mujoco.MjData,
             recorder: _PhysicsRecorder) -> tuple[float, float]:
     """Raw ``mj_step`` of the recorded periods; (cpu_s, wall_s)."""
+    springs = model.qpos_spring.copy()  # the env's: restored after the replay
     w0, c0 = time.perf_counter(), time.process_time()
-    for (ctrl, mpos, mquat, eq, qvel), n in zip(recorder.inputs, recorder.n_substeps,
-                                                 strict=True):
+    for (ctrl, mpos, mquat, eq, qvel, spring), n in zip(recorder.inputs, recorder.n_substeps,
+                                                         strict=True):
         data.ctrl[:] = ctrl
         data.mocap_pos[:] = mpos
         data.mocap_quat[:] = mquat
         data.eq_active[:] = eq
         data.qvel[:] = qvel
+        model.qpos_spring[:] = spring
         mujoco.mj_step(model, data, nstep=n)
-    return time.process_time() - c0, time.perf_counter() - w0
+    cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+    model.qpos_spring[:] = springs
+    return cpu, wall
 
 
 def _make(case: EnvCase, seed: int) -> tuple[gym.Env, Callable[[Any], np.ndarray], Any]:

@@ -12,7 +12,7 @@ Sample period Tc = 12 ms (RSI).
   alpha = Tc / (Tc + 1/(2 pi f_co)); 0.2738 at 5 Hz.
 - :func:`first_order_highpass`, eq. (11) CORRECTED: as printed, f_HPF,k = f_HPF,k-1 +
   (f_k - f_k-1) alpha only rescales the signal's change since the start and is no high-pass
-  (../papers/README.md). The first-order high-pass with the same alpha = Tc/(Tc + 1/(2 pi
+  (``docs/sources/papers.md``). The first-order high-pass with the same alpha = Tc/(Tc + 1/(2 pi
   15 Hz)) = 0.5307 is f_HPF,k = (1 - alpha)(f_HPF,k-1 + f_k - f_k-1), which equals f_k minus
   the RC low-pass (13) of f at that cut-off.
 
@@ -27,6 +27,8 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from phri_envs.robots.registry import KR5
+
 #: Eq. (7) coefficients h0..h3, as printed.
 CHEBYSHEV_HPF_COEFFS: tuple[float, float, float, float] = (
     -0.239207,
@@ -35,8 +37,8 @@ CHEBYSHEV_HPF_COEFFS: tuple[float, float, float, float] = (
     0.2392073,
 )
 
-#: RSI sample period Tc (s), Mariotti et al. Sec. II.
-RSI_PERIOD_S = 0.012
+#: RSI sample period Tc (s), Mariotti et al. Sec. II: the KR5's ``RobotSpec.control_period_s``.
+RSI_PERIOD_S = KR5.control_period_s
 
 
 def rc_alpha(cutoff_hz: float, period_s: float = RSI_PERIOD_S) -> float:

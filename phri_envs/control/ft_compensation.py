@@ -1,8 +1,8 @@
 """F/T sensor processing an integrator does: remove the tool's weight and the sensor's bias.
 
 The Mini45 reads the wrench the outside world applies to the tool side, tool weight included
-(DESIGN.md). Knowing the tool's mass m and centre of mass c (sensor frame) and the sensor's
-orientation R (world <- sensor) from the kinematics, the weight reads
+(``phri_envs.robots.kr5``). Knowing the tool's mass m and centre of mass c (sensor frame) and
+the sensor's orientation R (world <- sensor) from the kinematics, the weight reads
 w = (R^T m g, c x R^T m g); the human's wrench is the reading minus w minus the bias found
 when the sensor was zeroed with no contact. Results in world axes, moments about the sensor
 origin, ready for eqs. (11), (13), (18), (19) of Mariotti et al.
@@ -48,10 +48,7 @@ class ToolCompensation:
 
     def _weight(self, R_world_sensor: FloatArray) -> FloatArray:
         f = R_world_sensor.T @ (self.tool_mass_kg * GRAVITY_WORLD)
-        c = self.tool_com_sensor_m
-        # c x f written out: np.cross costs ~15 us on 3-vectors, a tenth of a cycle's budget.
-        return np.array([f[0], f[1], f[2], c[1] * f[2] - c[2] * f[1],
-                         c[2] * f[0] - c[0] * f[2], c[0] * f[1] - c[1] * f[0]])
+        return np.concatenate([f, np.cross(self.tool_com_sensor_m, f)])
 
     def zero(self, q_rad: FloatArray, wrench_sensor: FloatArray) -> None:
         """Zero the sensor with no contact: what is left besides the weight is bias."""

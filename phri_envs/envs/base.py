@@ -8,8 +8,9 @@ top. The order of events in a step, in one place:
 
 1. the robot interface takes the command (``send``);
 2. the scenario moves the humans' targets for the step (``before_step``);
-3. the physics runs ``frame_skip`` steps; after each, the contact monitor and the scenario
-   observe the 1 kHz contacts;
+3. the physics runs ``frame_skip`` steps in one MuJoCo call, MuJoCo's sensors recording
+   every substep (``phri_envs.sim.substeps``); then the robot interface (the F/T samples),
+   the contact monitor and the scenario read the 1 kHz signals from that record;
 4. the interface latches its readings (``read``); the metrics close the step into ``info``;
 5. the episode is truncated when the scenario's duration is reached or the simulation
    became untrustworthy (``info["sim_unstable"]``).
@@ -27,18 +28,20 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
+from phri_envs.core.seeding import spawn_generators
 from phri_envs.humans.body import HumanHandles
 from phri_envs.humans.scenario import Scenario, ScenarioRunner
 from phri_envs.humans.scenarios import make_scenario
 from phri_envs.metrics.safety_info import SafetyMetrics
-from phri_envs.sim.world import World
+from phri_envs.robots.registry import RobotSpec, get_robot
 
 
 class PhriEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     """A Gymnasium env over one ``World``, stepping ``frame_skip`` physics steps per action.
 
     Args:
-        robot: ``"kr5"`` or ``"lwr4"``.
+        robot: the robot, a :class:`~phri_envs.robots.registry.RobotSpec` or its registered
+            name (``phri_envs.robots.robot_names()``).
         control_dt_s: control period (s); a positive multiple of the 1 ms physics step.
         scenario: a name of ``phri_envs.humans.SCENARIOS`` or a ``Scenario``; ``None`` for
             no scenario (humans idle out of reach, episodes end by a TimeLimit only).
@@ -58,7 +61,7 @@ class PhriEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
     def __init__(
         self,
-        robot: str,
+        robot: str | RobotSpec,
         control_dt_s: float,
         scenario: str | Scenario | None = None,
         render_mode: str | None = None,
@@ -70,25 +73,22 @@ class PhriEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
                 f"render_mode: unknown {render_mode!r}; valid choices: "
                 f"{[None, *self.metadata['render_modes']]}"
             )
-        self.world = World(robot, sleep=True)
-        physics_dt = self.world.timestep_s
-        frame_skip = round(control_dt_s / physics_dt)
-        if frame_skip < 1 or abs(frame_skip * physics_dt - control_dt_s) > 1e-9:
-            raise ValueError(
-                f"control_dt_s: must be a positive multiple of the physics step "
-                f"{physics_dt} s, got {control_dt_s}"
-            )
-        self.frame_skip = frame_skip
+        self.robot_spec = get_robot(robot)
+        self.world = self.robot_spec.make_world(sleep=True, control_dt_s=control_dt_s)
+        self.frame_skip = self.world.frame_skip
+        self._dt = self.frame_skip * self.world.timestep_s
         if scenario is not None:
             # Validate the name and the events against this model now (fail at make: an
             # unknown target or person); random scenarios are drawn per reset.
-            probe = ScenarioRunner(make_scenario(scenario, robot, np.random.default_rng(0)))
+            probe = ScenarioRunner(
+                make_scenario(scenario, self.robot_spec.name, np.random.default_rng(0)),
+                robot=self.robot_spec)
             probe.reset(self.world.model, self.world.data, np.random.default_rng(0))
             self.world.reset()
         self.scenario_spec = scenario
         self.scenario: Scenario | None = None
         self.runner: ScenarioRunner | None = None
-        self.metrics = SafetyMetrics(self.world.model)
+        self.metrics = SafetyMetrics(self.world.model, robot=self.robot_spec)
         self.robot: Any = None  # the robot interface; the subclass sets it
         self._last_step = False
         self.render_mode = render_mode
@@ -101,19 +101,30 @@ class PhriEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
     # -- the step's common part -----------------------------------------------------------
 
+    #: The components that draw random numbers, one stream each (:meth:`_reset_world`).
+    RANDOM_STREAMS: ClassVar[tuple[str, ...]] = ("scenario", "interface", "sensing")
+
     def _reset_world(self, options: dict[str, Any] | None = None) -> None:
-        """Robot to ``home``, humans to rest, a new scenario drawn from ``np_random``.
+        """Robot to ``home``, humans to rest, the episode's random streams, a new scenario.
+
+        The streams (``self.streams``, one generator per name of :data:`RANDOM_STREAMS`) are
+        spawned from ``np_random`` (``phri_envs.core.seeding``): the scenario draws from
+        ``streams["scenario"]``, the interface from ``streams["interface"]``, the sensing
+        from ``streams["sensing"]``, so no component's draws shift another's and an
+        episode's streams do not depend on how much the previous episode drew.
 
         ``options`` (``reset``'s): ``{"human_base_xy_m": {k: (x, y)}}`` stands person ``k``
         at rest on that base position (world, m) before anything is sensed or measured (a
         scenario's own placement, if any, comes after it). Other keys are a ValueError.
         """
+        self.streams = spawn_generators(self.np_random, self.RANDOM_STREAMS)
         self.world.reset()
         self._place_humans(options)
         if self.scenario_spec is not None:
-            self.scenario = make_scenario(self.scenario_spec, self.world.robot, self.np_random)
-            self.runner = ScenarioRunner(self.scenario)
-            self.runner.reset(self.model, self.data, self.np_random)
+            self.scenario = make_scenario(self.scenario_spec, self.robot_spec.name,
+                                          self.streams["scenario"])
+            self.runner = ScenarioRunner(self.scenario, robot=self.robot_spec)
+            self.runner.reset(self.model, self.data, self.streams["scenario"])
             intent = self.runner.contact_intent
         else:
             self.scenario, self.runner, intent = None, None, None
@@ -144,19 +155,24 @@ class PhriEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         mujoco.mj_forward(self.model, self.data)
 
     def _simulate(self) -> None:
-        """Steps 2-3 of the module docstring: humans, then the physics with its observers."""
+        """Steps 2-3 of the module docstring: humans, then the physics (one MuJoCo call),
+        then what MuJoCo recorded of its substeps."""
         t_s = float(self.data.time)
         if self.runner is not None:
             self.runner.before_step(self.model, self.data, t_s, self.dt)
         self.metrics.begin_step()
-        self.world.step(self.frame_skip, after_substep=self._observe_substep)
+        self.world.step(self.frame_skip)
+        self._observe_step()
 
-    def _observe_substep(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
-        if self.robot is not None:
-            self.robot.after_substep(model, data)
-        self.metrics.after_substep(model, data)
+    def _observe_step(self) -> None:
+        """The control step's 1 kHz signals, from the substeps MuJoCo recorded."""
+        substeps = self.world.substeps()
+        observe = getattr(self.robot, "observe_substeps", None)
+        if observe is not None:
+            observe(substeps)
+        self.metrics.observe_substeps(self.model, self.data, substeps)
         if self.runner is not None:
-            self.runner.after_substep(model, data)
+            self.runner.observe_substeps(self.model, self.data, substeps)
 
     def _close_step(self, info: dict[str, Any], desired_flange_pos_m: np.ndarray | None
                     ) -> bool:
@@ -221,7 +237,7 @@ class PhriEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     @property
     def dt(self) -> float:
         """Control period (s): ``frame_skip`` physics steps."""
-        return self.frame_skip * self.world.timestep_s
+        return self._dt
 
     def render(self) -> np.ndarray | None:  # type: ignore[override]
         """``rgb_array``: an RGB image (height, width, 3) of the scene. ``human``: sync the

@@ -5,8 +5,12 @@ per episode, and its hooks are called by the environment in this order every con
 
     runner.reset(model, data, np_random)           # once, after the world's reset
     runner.before_step(model, data, t_s, dt_s)     # every control step, before the physics
-    world.step(n, after_substep=runner.after_substep)   # optional: contacts at 1 kHz
+    world.step(n)                                  # the substeps, one MuJoCo call
+    runner.observe_substeps(model, data, world.substeps())   # their contacts, at 1 kHz
     runner.intent_of(k, t_s), runner.labels()       # ground truth, any time
+
+(``world.step(n, after_substep=runner.after_substep)`` reads every substep's contacts from
+Python instead.)
 
 A person with no behaviour running stands where they are with arms at rest; at the start
 every person stands at the scene's rest pose, out of the robot's reach. The behaviours of one
@@ -17,9 +21,12 @@ next one of that person, and the labels report the real times.
 from __future__ import annotations
 
 import itertools
+import json
 import math
-from collections.abc import Iterable
-from dataclasses import dataclass, field
+from collections.abc import Iterable, Mapping
+from dataclasses import MISSING, dataclass, field, fields
+from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -36,7 +43,9 @@ from phri_envs.humans.behaviours import (
 )
 from phri_envs.humans.body import HumanDriver, HumanHandles
 from phri_envs.humans.robot_view import ContactReading, RobotView
-from phri_envs.metrics.detection_scoring import END_EFFECTOR_BODIES
+from phri_envs.robots.registry import RobotSpec, get_robot, robot_names
+from phri_envs.sim.substeps import Substeps
+from phri_envs.sim.world import FLANGE_SITE, bodies_beyond_site
 
 CONTACT_CLASSES: tuple[str, ...] = (
     "none",
@@ -45,10 +54,7 @@ CONTACT_CLASSES: tuple[str, ...] = (
     "body_collision",
     "collision_during_collaboration",
 )
-"""Contact classes of the labels: the ``detection`` names of DESIGN.md (plus "none")."""
-
-#: The end effector: the bodies behind the KR5's F/T sensor (the scoring's definition).
-_EE_BODIES = END_EFFECTOR_BODIES
+"""Contact classes of the labels: the ``detection`` names of ``docs/metrics.md`` (plus "none")."""
 
 
 @dataclass(frozen=True)
@@ -69,8 +75,8 @@ class EventLabel:
         contact_end_s: last one so far (s), None if none.
         contact_class: the detection a correct detector should report for this event's
             contact (:data:`CONTACT_CLASSES`): soft pushes ``"intentional_contact"``; hits
-            whose first contact is on the end effector (``tool``, ``mini45``: the bodies
-            behind the F/T sensor) ``"ee_collision"``, wherever they aimed; other hits
+            whose first contact is on the end effector (``RobotSpec.end_effector_bodies``:
+            the KR5's ``mini45`` and ``tool``) ``"ee_collision"``, wherever they aimed; other hits
             ``"body_collision"``, or ``"collision_during_collaboration"`` when they begin
             while another person pushes the tool; blocks by the robot bodies touched;
             ``"none"`` for events without a contact.
@@ -111,7 +117,8 @@ class Scenario:
             open-ended ones, ``Approach`` and ``Retreat``, give way to the next).
         duration_s: episode length (s), covering every event's nominal end.
         name: a label for the scenario.
-        robot: the robot it was written for (``"kr5"``, ``"lwr4"``) or None for any.
+        robot: the robot it was written for (a registered name,
+            ``phri_envs.robots.robot_names()``) or None for any.
     """
 
     events: tuple[Behaviour, ...]
@@ -134,8 +141,9 @@ class Scenario:
             raise ValueError(f"duration_s: expected a number, got {self.duration_s!r}")
         if not (0.0 < float(self.duration_s) < math.inf):
             raise ValueError(f"duration_s: must be in (0, inf), got {self.duration_s!r}")
-        if self.robot is not None and self.robot not in ("kr5", "lwr4"):
-            raise ValueError(f"robot: unknown {self.robot!r}; valid choices: [None, 'kr5', 'lwr4']")
+        if self.robot is not None and self.robot not in robot_names():
+            raise ValueError(f"robot: unknown {self.robot!r}; valid choices: "
+                             f"{[None, *robot_names()]}")
         for human in sorted({e.human for e in events}):
             mine = sorted(
                 ((i, e) for i, e in enumerate(events) if e.human == human),
@@ -157,6 +165,128 @@ class Scenario:
     def humans(self) -> tuple[int, ...]:
         """The people the events involve."""
         return tuple(sorted({e.human for e in self.events}))
+
+    # -- serialisation ------------------------------------------------------------------------
+
+    def to_dict(self) -> dict[str, Any]:
+        """The scenario as plain data (JSON-ready): ``name``, ``duration_s``, ``robot`` and
+        ``events``, one dict per behaviour with its class name under ``"type"`` and every
+        field of its dataclass (tuples as lists). :meth:`from_dict` inverts it exactly:
+        ``Scenario.from_dict(s.to_dict()) == s``, so a scenario found by a search replays bit
+        for bit (same seed, same rollout)."""
+        return {
+            "name": self.name,
+            "duration_s": self.duration_s,
+            "robot": self.robot,
+            "events": [behaviour_to_dict(e) for e in self.events],
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> Scenario:
+        """The scenario of a :meth:`to_dict` dict.
+
+        Raises:
+            ValueError: not a mapping, a missing or unknown key (named, with the valid
+                ones), an unknown behaviour type or field, or any value the dataclasses
+                reject (their own messages).
+        """
+        if not isinstance(data, Mapping):
+            raise ValueError(f"scenario: expected a dict, got {type(data).__name__}")
+        _check_keys("scenario", data, required=("events", "duration_s"),
+                    allowed=("name", "duration_s", "robot", "events"))
+        events = data["events"]
+        if isinstance(events, (str, bytes, Mapping)) or not isinstance(events, Iterable):
+            raise ValueError(f"events: expected a list of behaviour dicts, got {events!r}")
+        return cls(
+            events=tuple(behaviour_from_dict(e, index=i) for i, e in enumerate(events)),
+            duration_s=data["duration_s"],
+            name=data.get("name", "custom"),
+            robot=data.get("robot"),
+        )
+
+    def to_json(self, indent: int | None = 1) -> str:
+        """:meth:`to_dict` as JSON text (floats written exactly: ``repr``)."""
+        return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
+
+    @classmethod
+    def from_json(cls, text: str) -> Scenario:
+        """The scenario of :meth:`to_json` text (ValueError for malformed JSON)."""
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as error:
+            raise ValueError(f"scenario: not valid JSON ({error})") from None
+        return cls.from_dict(data)
+
+    def save_json(self, path: str | Path) -> Path:
+        """Write :meth:`to_json` to ``path``; returns the path."""
+        out = Path(path)
+        out.write_text(self.to_json() + "\n")
+        return out
+
+    @classmethod
+    def load_json(cls, path: str | Path) -> Scenario:
+        """The scenario saved at ``path`` by :meth:`save_json`."""
+        return cls.from_json(Path(path).read_text())
+
+
+def behaviour_to_dict(behaviour: Behaviour) -> dict[str, Any]:
+    """A behaviour as plain data: ``{"type": <class name>, <field>: <value>, ...}``."""
+    if not isinstance(behaviour, BEHAVIOUR_TYPES):
+        raise ValueError(
+            f"events: unknown behaviour {behaviour!r}; valid choices: "
+            f"{[t.__name__ for t in BEHAVIOUR_TYPES]}"
+        )
+    out: dict[str, Any] = {"type": type(behaviour).__name__}
+    for f in fields(behaviour):
+        value = getattr(behaviour, f.name)
+        out[f.name] = list(value) if isinstance(value, tuple) else value
+    return out
+
+
+def behaviour_from_dict(data: Mapping[str, Any], index: int | None = None) -> Behaviour:
+    """The behaviour of a :func:`behaviour_to_dict` dict.
+
+    A field the dataclass normalises on construction (a direction made a unit vector) keeps
+    its stored value when that already is the normalised one up to rounding (1e-12), so
+    that the round trip is exact.
+
+    Raises:
+        ValueError: no or an unknown ``"type"``, an unknown or missing field (named), or a
+            value the dataclass rejects.
+    """
+    where = "events" if index is None else f"events[{index}]"
+    if not isinstance(data, Mapping):
+        raise ValueError(f"{where}: expected a behaviour dict, got {data!r}")
+    types = {t.__name__: t for t in BEHAVIOUR_TYPES}
+    name = data.get("type")
+    if name not in types:
+        raise ValueError(f"{where}: unknown behaviour type {name!r}; valid choices: "
+                         f"{sorted(types)}")
+    kind = types[name]
+    spec = {f.name: f for f in fields(kind)}
+    required = [n for n, f in spec.items()
+                if f.default is MISSING and f.default_factory is MISSING]
+    _check_keys(f"{where} ({name})", data, required=required, allowed=("type", *spec))
+    values = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items() if k != "type"}
+    behaviour = kind(**values)
+    for key, stored in values.items():
+        built = getattr(behaviour, key)
+        if (built != stored and isinstance(stored, tuple) and isinstance(built, tuple)
+                and len(built) == len(stored)
+                and np.allclose(built, stored, rtol=0.0, atol=1e-12)):
+            object.__setattr__(behaviour, key, tuple(float(x) for x in stored))
+    return behaviour
+
+
+def _check_keys(where: str, data: Mapping[str, Any], required: Iterable[str],
+                allowed: Iterable[str]) -> None:
+    allowed = tuple(allowed)
+    unknown = sorted(str(k) for k in data if k not in allowed)
+    if unknown:
+        raise ValueError(f"{where}: unknown field(s) {unknown}; valid fields: {list(allowed)}")
+    missing = [k for k in required if k not in data]
+    if missing:
+        raise ValueError(f"{where}: missing field(s) {missing}")
 
 
 @dataclass
@@ -196,12 +326,20 @@ class ScenarioRunner:
 
     Args:
         scenario: the timeline.
+        robot: the robot it plays against (spec or registered name): its tool, grasp site
+            and end effector. None: the scenario's robot if it names one, else the
+            conventions of ``phri_envs.sim.world`` (the bodies beyond the flange).
     """
 
-    def __init__(self, scenario: Scenario) -> None:
+    def __init__(self, scenario: Scenario, robot: str | RobotSpec | None = None) -> None:
         if not isinstance(scenario, Scenario):
             raise ValueError(f"scenario: expected a Scenario, got {scenario!r}")
         self.scenario = scenario
+        if robot is None and scenario.robot is not None:
+            robot = scenario.robot
+        self.robot_spec: RobotSpec | None = get_robot(robot) if robot is not None else None
+        self._ee_bodies: frozenset[str] = frozenset(
+            self.robot_spec.end_effector_bodies if self.robot_spec is not None else ())
         self._people: dict[int, _Person] = {}
         self._records: list[_Record] = []
         self._robot: RobotView | None = None
@@ -232,7 +370,9 @@ class ScenarioRunner:
         """
         del np_random
         self._model = model
-        self._robot = RobotView(model)
+        self._robot = RobotView(model, self.robot_spec)
+        if self.robot_spec is None:
+            self._ee_bodies = frozenset(bodies_beyond_site(model, FLANGE_SITE))
         n_humans = 0
         while mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"human{n_humans}/base") >= 0:
             n_humans += 1
@@ -303,8 +443,9 @@ class ScenarioRunner:
     def after_substep(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         """Observe contacts at the physics rate (optional; pass to ``World.step``).
 
-        Without it, contacts are seen at the control rate only, and a strike's impact that
-        starts and ends within one control step could go unnoticed by the labels.
+        Without it (or :meth:`observe_substeps`), contacts are seen at the control rate
+        only, and a strike's impact that starts and ends within one control step could go
+        unnoticed by the labels.
         """
         if self._human_of_geom is None or self._is_robot is None or data.ncon == 0:
             return
@@ -314,15 +455,36 @@ class ScenarioRunner:
         for a, b in ((g1, g2), (g2, g1)):
             mask = self._is_robot[b] & (self._human_of_geom[a] >= 0)
             for i in np.flatnonzero(mask):
-                person = self._people[int(self._human_of_geom[a[i]])]
-                person.touched_any = True
-                body = model.body(int(model.geom_bodyid[b[i]])).name
-                person.bodies_since.add(body)
-                for side, g in person.handles.hand_geom.items():
-                    if int(a[i]) == g:
-                        person.touched[side] = True
-                        if body in _EE_BODIES:
-                            person.hand_ee_bodies_since[side].add(body)
+                self._note_contact(model, int(a[i]), int(model.geom_bodyid[b[i]]))
+
+    def observe_substeps(self, model: mujoco.MjModel, data: mujoco.MjData,
+                         substeps: Substeps) -> None:
+        """:meth:`after_substep` for every substep of the control step just simulated, from
+        the contacts MuJoCo recorded (``World.substeps()``; the last substep from
+        ``data``)."""
+        if self._human_of_geom is None:
+            return
+        counts = substeps.robot_contacts()[:-1]
+        if counts.any():
+            contact = np.flatnonzero(counts > 0.0)
+            points = substeps.contact_points(contact)
+            for geom, body in zip(points.human_geom.tolist(), points.robot_body.tolist(),
+                                  strict=True):
+                self._note_contact(model, geom, body)
+        self.after_substep(model, data)
+
+    def _note_contact(self, model: mujoco.MjModel, human_geom: int, robot_body: int) -> None:
+        """A contact between a person's geom and a robot body (-1: not known) in the step."""
+        person = self._people[int(self._human_of_geom[human_geom])]
+        person.touched_any = True
+        body = model.body(robot_body).name if robot_body >= 0 else ""
+        if body:
+            person.bodies_since.add(body)
+        for side, g in person.handles.hand_geom.items():
+            if human_geom == g:
+                person.touched[side] = True
+                if body in self._ee_bodies:
+                    person.hand_ee_bodies_since[side].add(body)
 
     # -- ground truth -------------------------------------------------------------------------
 
@@ -341,7 +503,7 @@ class ScenarioRunner:
         """Intent of a contact with ``human`` at ``t_s`` (for ``SafetyMetrics.intent_of``).
 
         "intentional" only for what a soft push intends: the pushing hand (segment
-        ``human<k>/hand_<side>``) on the end effector (``tool`` or ``mini45``). Anything
+        ``human<k>/hand_<side>``) on the end effector (``RobotSpec.end_effector_bodies``). Anything
         else is "accidental", during a soft push too: an elbow that meets link 5 while the
         hand reaches for the handle is a collision, not guidance. ``segment`` and
         ``robot_body`` left out: the person's intent alone.
@@ -352,7 +514,7 @@ class ScenarioRunner:
         hand = getattr(record.event, "hand", None)
         if segment is not None and hand is not None and not segment.endswith(f"/hand_{hand}"):
             return "accidental"
-        if robot_body is not None and robot_body not in _EE_BODIES:
+        if robot_body is not None and robot_body not in self._ee_bodies:
             return "accidental"
         return "intentional"
 
@@ -428,7 +590,7 @@ class ScenarioRunner:
             side = record.event.hand
             bodies = set(person.hand_ee_bodies_since[side])
             if reading.hand_active[side]:
-                bodies |= reading.bodies & _EE_BODIES
+                bodies |= reading.bodies & self._ee_bodies
             active = bool(bodies)
         else:
             active = reading.active or person.touched_any
@@ -488,7 +650,8 @@ class ScenarioRunner:
         if e.kind == "hit":
             # Where the strike landed (the bodies of its first contact), not where it aimed:
             # a hand aimed at the tool that meets the wrist is a body collision.
-            on_ee = r.first_bodies <= _EE_BODIES if r.first_bodies else e.target == "tool"
+            on_ee = (r.first_bodies <= self._ee_bodies if r.first_bodies
+                     else e.target == "tool")
             if on_ee:
                 return "ee_collision"
             start, _ = self._contact_window(r)
@@ -501,5 +664,5 @@ class ScenarioRunner:
         if e.kind == "block":
             if not r.bodies:
                 return "ee_collision"
-            return "ee_collision" if r.bodies <= _EE_BODIES else "body_collision"
+            return "ee_collision" if r.bodies <= self._ee_bodies else "body_collision"
         return "none"

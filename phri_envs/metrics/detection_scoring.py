@@ -1,9 +1,10 @@
 """Scoring a detector's events against ground-truth contacts: TP, FP, FN and delays.
 
-Contact classes (DESIGN.md's ``detection`` names):
+Contact classes (the ``detection`` names of ``docs/metrics.md``):
 
-- ``ee_collision``: an accidental contact on the end effector (``tool``, ``mini45``: the
-  bodies behind the F/T sensor) while no intentional contact is going on;
+- ``ee_collision``: an accidental contact on the end effector (the robot's
+  ``RobotSpec.end_effector_bodies``; the KR5's ``mini45`` and ``tool``, beyond the flange:
+  the bodies the F/T sensor and the tool are) while no intentional contact is going on;
 - ``body_collision``: an accidental contact on another robot body;
 - ``intentional_contact``: an intentional contact (a person taking the tool);
 - ``collision_during_collaboration``: an accidental contact on the robot while an
@@ -34,8 +35,20 @@ detector is expected to name it once.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
+from typing import Any
+
+from phri_envs.robots.registry import KR5
+
+#: The matching window after a contact's onset (s): covers a detector's filter delays and
+#: the contact monitor's debounce (module docstring). DetectorShield's and the adversary's.
+DETECTION_WINDOW_S = 0.5
+#: How early a detection may come before the simulator's contact onset and still match (s).
+DETECTION_LEAD_S = 0.05
+#: Contacts of one person and class beginning within this of the previous one's onset are
+#: one collision (s).
+MERGE_S = 0.5
 
 CLASSES: tuple[str, ...] = (
     "body_collision",
@@ -44,9 +57,11 @@ CLASSES: tuple[str, ...] = (
     "collision_during_collaboration",
 )
 
-#: Robot bodies that count as the end effector: those behind the KR5's F/T sensor (the
-#: sensor sees a contact on them; a contact on the flange link ``link6`` it does not).
-END_EFFECTOR_BODIES: frozenset[str] = frozenset({"tool", "mini45"})
+#: Robot bodies that count as the end effector by default: the KR5's
+#: (``RobotSpec.end_effector_bodies``: the Mini45 and the tool beyond the flange; a contact
+#: on the flange link ``link6`` is a body collision). A contact's own
+#: ``end_effector_bodies`` (its robot's, which ``DetectorShield`` gives) overrides it.
+END_EFFECTOR_BODIES: frozenset[str] = frozenset(KR5.end_effector_bodies)
 
 
 @dataclass(frozen=True)
@@ -62,6 +77,7 @@ class GroundTruthContact:
         human: the person's index (-1 when unknown).
         label_class: the class the scenario's label gives this contact, when it comes from
             a label (overrides the rule below).
+        end_effector_bodies: the robot's end effector (``RobotSpec.end_effector_bodies``).
     """
 
     onset_s: float
@@ -71,6 +87,7 @@ class GroundTruthContact:
     during_collaboration: bool = False
     human: int = -1
     label_class: str | None = None
+    end_effector_bodies: frozenset[str] = END_EFFECTOR_BODIES
 
     @property
     def contact_class(self) -> str:
@@ -81,7 +98,7 @@ class GroundTruthContact:
             return "intentional_contact"
         if self.during_collaboration:
             return "collision_during_collaboration"
-        if self.robot_body in END_EFFECTOR_BODIES:
+        if self.robot_body in self.end_effector_bodies:
             return "ee_collision"
         return "body_collision"
 
@@ -171,9 +188,9 @@ def ground_truth_from_labels(
 def score_detections(
     contacts: Iterable[GroundTruthContact],
     detections: Iterable[Detection],
-    window_s: float = 0.5,
-    lead_s: float = 0.05,
-    merge_s: float = 0.5,
+    window_s: float = DETECTION_WINDOW_S,
+    lead_s: float = DETECTION_LEAD_S,
+    merge_s: float = MERGE_S,
 ) -> dict[str, ClassScore]:
     """Score ``detections`` against ``contacts`` with the module's rule, per class."""
     if window_s <= 0 or lead_s < 0 or merge_s < 0:
@@ -212,3 +229,56 @@ def score_detections(
         if not matched[k]:
             scores[contact.contact_class].false_negatives += 1
     return scores
+
+
+class EpisodeDetections:
+    """One episode's detections and contact events, scored at its end with the module's rule.
+
+    What ``DetectorShield`` reports as ``episode_metrics["detection"]``, for any detector
+    (the benchmark scores every controller this way, ``phri_envs.bench.controllers``):
+    :meth:`record` once per control step, :meth:`scores` at the episode's end.
+
+    Args:
+        end_effector_bodies: the robot's end effector (``RobotSpec.end_effector_bodies``).
+        window_s: the matching window (s).
+    """
+
+    def __init__(self, end_effector_bodies: Iterable[str] = END_EFFECTOR_BODIES,
+                 window_s: float = DETECTION_WINDOW_S) -> None:
+        self.end_effector_bodies = frozenset(end_effector_bodies)
+        self.window_s = window_s
+        self.detections: list[Detection] = []
+        self.contacts: list[GroundTruthContact] = []
+
+    def reset(self) -> None:
+        """Forget the previous episode."""
+        self.detections = []
+        self.contacts = []
+
+    def record(self, t_s: float, detection: str, info: Mapping[str, Any]) -> None:
+        """One control step: ``detection``, the class the detector named in it ("none" for
+        none), at ``t_s``, the step's start (s); ``info``, the env's info after the step (its
+        ``contact_events_started``)."""
+        if detection != "none":
+            self.detections.append(Detection(t_s, detection))
+        for event in info.get("contact_events_started", ()):
+            self.contacts.append(GroundTruthContact(
+                onset_s=float(event["onset_s"]),
+                end_s=None,
+                intent=str(event["intent"]),
+                robot_body=str(event["robot_body"]),
+                during_collaboration=bool(event.get("during_collaboration", False)),
+                human=int(event.get("human", -1)),
+                end_effector_bodies=self.end_effector_bodies,
+            ))
+
+    def scores(self, labels: Iterable[object]) -> dict[str, dict[str, Any]]:
+        """Per class: true/false positives, false negatives and delays (``ClassScore.as_dict``)
+        against the scenario's ``labels`` and the recorded contact events.
+
+        Raises:
+            ValueError: a detection names no class of :data:`CLASSES`.
+        """
+        truth = ground_truth_from_labels(labels, self.contacts)
+        scores = score_detections(truth, self.detections, self.window_s)
+        return {name: score.as_dict() for name, score in scores.items()}

@@ -35,13 +35,7 @@ import gymnasium as gym
 import numpy as np
 
 from phri_envs.control.supervisor import KR5Supervisor, SupervisorParams
-from phri_envs.metrics.detection_scoring import (
-    Detection,
-    GroundTruthContact,
-    ground_truth_from_labels,
-    score_detections,
-)
-from phri_envs.robots.model import RobotModel
+from phri_envs.metrics.detection_scoring import DETECTION_WINDOW_S, EpisodeDetections
 from phri_envs.shields.body_detector import BodyCollisionDetector
 
 #: The observation entries the supervisor reads.
@@ -59,32 +53,41 @@ class DetectorShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
             decision (module docstring), or None: the paper's supervisor alone.
     """
 
+    #: The shield has a collision detector (its ``detection`` info key names collisions).
+    detects_collisions = True
+
     def __init__(self, env: gym.Env, params: SupervisorParams | None = None,
-                 window_s: float = 0.5, detector: BodyCollisionDetector | None = None
-                 ) -> None:
+                 window_s: float = DETECTION_WINDOW_S,
+                 detector: BodyCollisionDetector | None = None) -> None:
         gym.utils.RecordConstructorArgs.__init__(self, params=params, window_s=window_s,
                                                  detector=detector)
         gym.Wrapper.__init__(self, env)
-        if getattr(getattr(env.unwrapped, "world", None), "robot", None) != "kr5":
-            raise ValueError("env: DetectorShield needs a KR5 env (phri_envs/KR5Collab-v0)")
+        spec = getattr(env.unwrapped, "robot_spec", None)
+        if spec is None:
+            raise ValueError("env: DetectorShield needs a phri_envs robot env "
+                             "(phri_envs/KR5Collab-v0)")
+        spec.check_shield(type(self))
+        self.robot_spec = spec
         if detector is not None and not isinstance(detector, BodyCollisionDetector):
             raise ValueError(
                 f"detector: expected a BodyCollisionDetector (name, reset(signals), "
                 f"step(signals) -> bool) or None, got {type(detector).__name__}")
         self.detector = detector
         interface = env.unwrapped.robot
+        # What the integrator knows of this robot: the cycle, the drives' nominal gains and
+        # the tool's data sheet (mass, centre of mass in the sensor frame).
         params = dataclasses.replace(
             params if params is not None else SupervisorParams(),
             cycle_s=env.unwrapped.dt,
+            drive_gain_nm_per_a=tuple(float(k) for k in interface.params.drive_gain_nm_per_a),
             tool_mass_kg=interface.tool_mass_kg,
             tool_com_sensor_m=tuple(float(x) for x in interface.tool_com_in_sensor_m),
         )
-        self.supervisor = KR5Supervisor(RobotModel.for_robot("kr5"), params)
+        self.supervisor = KR5Supervisor(spec.robot_model(), params)
         self.window_s = window_s
+        self._scoring = EpisodeDetections(spec.end_effector_bodies, window_s)
         self._obs: dict[str, np.ndarray] | None = None
         self._t_s = 0.0
-        self._detections: list[Detection] = []
-        self._contacts: list[GroundTruthContact] = []
         self._last_finite: dict[str, np.ndarray] = {}
 
     def reset(self, **kwargs: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
@@ -97,8 +100,7 @@ class DetectorShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
             self.detector.reset(self._detector_signals(signals, obs))
         self._obs = obs
         self._t_s = 0.0
-        self._detections = []
-        self._contacts = []
+        self._scoring.reset()
         info.update(detection="none", supervisor_mode=self.supervisor.mode, shield_active=False,
                     sensor_frame_held=False)
         return obs, info
@@ -135,30 +137,18 @@ class DetectorShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
                 else bool(self.detector.step(self._detector_signals(signals, obs))))
         out = self.supervisor.step(*signals, np.asarray(action, dtype=float),
                                    body_collision=body)
-        if out.detection != "none":
-            self._detections.append(Detection(self._t_s, out.detection))
         command = np.clip(out.command_rad_s, self.action_space.low, self.action_space.high)
         obs, reward, terminated, truncated, info = self.env.step(command.astype(np.float32))
+        self._scoring.record(self._t_s, out.detection, info)
         self._t_s += self.env.unwrapped.dt
-        for event in info.get("contact_events_started", ()):
-            self._contacts.append(GroundTruthContact(
-                onset_s=float(event["onset_s"]),
-                end_s=None,
-                intent=str(event["intent"]),
-                robot_body=str(event["robot_body"]),
-                during_collaboration=bool(event.get("during_collaboration", False)),
-                human=int(event.get("human", -1)),
-            ))
         self._obs = obs
         info.update(detection=out.detection, supervisor_mode=out.mode,
                     shield_active=out.overridden, sensor_frame_held=held)
         if terminated or truncated:
             runner = getattr(self.env.unwrapped, "runner", None)
-            labels = runner.labels() if runner is not None else []
-            truth = ground_truth_from_labels(labels, self._contacts)
-            scores = score_detections(truth, self._detections, self.window_s)
             metrics = dict(info.get("episode_metrics", {}))
-            metrics["detection"] = {name: s.as_dict() for name, s in scores.items()}
+            metrics["detection"] = self._scoring.scores(runner.labels() if runner is not None
+                                                        else [])
             metrics["detection_window_s"] = self.window_s
             info["episode_metrics"] = metrics
         return obs, reward, terminated, truncated, info

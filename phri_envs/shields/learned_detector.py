@@ -328,3 +328,21 @@ def write_checkpoint(folder: str | Path, network: Any, window: int, threshold: f
     }
     (folder / "model.json").write_text(json.dumps(sidecar, indent=1) + "\n")
     return folder / "model.pt"
+
+
+def learned_controller(env: Any) -> tuple[Any, Any]:
+    """``phri-bench``'s built-in controller ``learned`` (``--controller learned``): the paper's
+    system with the shipped learned detector in its body-collision decision
+    (``DetectorShield(env, detector=LearnedDetector.pretrained())``, the "or" rule) around
+    ``paper_policy``. Sets torch to one intra-op thread in the process that runs it (module
+    docstring: the suites' worker processes).
+
+    Raises:
+        WrongRobotError: not a KR5 env (``DetectorShield``'s check).
+    """
+    from phri_envs.control.paper_policies import paper_policy
+    from phri_envs.shields.detector_shield import DetectorShield
+
+    _torch().set_num_threads(1)
+    shield = DetectorShield(env, detector=LearnedDetector.pretrained())
+    return shield, paper_policy(shield)
