@@ -144,7 +144,7 @@ def fake_suites(monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 @pytest.mark.parametrize("text, message", [
-    ("mine", "neither a built-in controller (paper) nor NAME=module:factory"),
+    ("mine", "neither a built-in controller (paper, learned) nor NAME=module:factory"),
     ("mine=my_module", "expected NAME=module:factory"),
     ("mine=:factory", "expected NAME=module:factory"),
     ("paper=my_module:factory", "'paper' is a built-in controller"),
