@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from phri_envs.humans import AdversaryActionMap, AdversaryParams, HumanDriver, HumanHandles
-from phri_envs.humans.body import SEGMENTS, SIDES, arm_pose, mat_from_quat
+from phri_envs.humans.body import SEGMENTS, SIDES, arm_pose, pin_quat
 from phri_envs.humans.profiles import min_jerk
 from phri_envs.sim.world import World
 
@@ -71,15 +71,15 @@ def test_arm_pose_reproduces_the_rest_pose_and_keeps_segment_lengths(kr5: World)
             pose = arm_pose(h, side, shoulder, yaw, target)
             up_p, up_q = pose[f"upper_arm_{side}"]
             fo_p, fo_q = pose[f"forearm_{side}"]
-            axis_up = mat_from_quat(up_q) @ np.array(arm.upper_arm_axis_rest)
-            axis_fo = mat_from_quat(fo_q) @ np.array(arm.forearm_axis_rest)
+            axis_up = pin_quat(up_q).matrix() @ np.array(arm.upper_arm_axis_rest)
+            axis_fo = pin_quat(fo_q).matrix() @ np.array(arm.forearm_axis_rest)
             elbow = shoulder + arm.upper_arm_m * axis_up
             wrist = elbow + arm.forearm_m * axis_fo
             np.testing.assert_allclose(up_p, shoulder + arm.upper_arm_com_m * axis_up, atol=1e-9)
             np.testing.assert_allclose(fo_p, elbow + arm.forearm_com_m * axis_fo, atol=1e-6)
             # The hand sits on the wrist (neutral wrist: in line with the forearm).
             hand_p, hand_q = pose[f"hand_{side}"]
-            wrist_from_hand = hand_p + mat_from_quat(hand_q) @ np.array(arm.wrist_in_hand_m)
+            wrist_from_hand = hand_p + pin_quat(hand_q).matrix() @ np.array(arm.wrist_in_hand_m)
             np.testing.assert_allclose(wrist_from_hand, wrist, atol=2e-3)
             np.testing.assert_allclose(hand_p, target, atol=1e-12)
             assert elbow[2] < shoulder[2]  # elbow down

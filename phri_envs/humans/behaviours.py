@@ -36,6 +36,7 @@ from typing import ClassVar
 
 import mujoco
 import numpy as np
+import pinocchio as pin
 from numpy.typing import NDArray
 
 from phri_envs.humans import profiles
@@ -43,9 +44,9 @@ from phri_envs.humans.body import (
     HandCommand,
     HumanDriver,
     HumanHandles,
-    cross3,
-    rot_z,
-    slerp,
+    heading,
+    pin_quat,
+    quat_of,
 )
 from phri_envs.humans.robot_view import ContactReading, RobotView
 from phri_envs.metrics.iso_ts15066 import BODY_REGIONS
@@ -706,7 +707,7 @@ class _HandMove:
             dh = 1.0 + tau * tau * (-18.0 + tau * (32.0 - 15.0 * tau))
             pos = pos + self.start_vel * T * h
             vel = vel + self.start_vel * dh
-        return pos, vel, slerp(self.quat0, self.quat1, s)
+        return pos, vel, quat_of(pin_quat(self.quat0).slerp(s, pin_quat(self.quat1)))
 
     def done(self, t_s: float) -> bool:
         return t_s >= self.duration_s - _EPS
@@ -848,7 +849,7 @@ class _ApproachRuntime(BehaviourRuntime):
         self.pos, self.yaw0 = ctx.handles.base_pose(step.data)
         axis = ctx.robot.base_pos(step.data)
         toward = horizontal(axis - self.pos)
-        self.dir = toward if toward is not None else rot_z(self.yaw0) @ np.array([1.0, 0, 0])
+        self.dir = toward if toward is not None else heading(self.yaw0)
         self.yaw1 = math.atan2(float(self.dir[1]), float(self.dir[0]))
         self.dyaw = (self.yaw1 - self.yaw0 + math.pi) % (2.0 * math.pi) - math.pi
         self.v = 0.0
@@ -1295,7 +1296,7 @@ class _HitRuntime(_ContactRuntime):
         axis = self.ctx.robot.main_axis(step.data, self.spec.target)
         if axis is None:
             return None
-        hint = cross3(self.dir, axis)
+        hint = pin.skew(self.dir) @ axis
         return hint if np.linalg.norm(hint) > 0.3 else None
 
     def _pre_contact_goal(self, touch: FloatArray) -> FloatArray:

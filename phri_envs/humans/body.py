@@ -23,14 +23,17 @@ in the world.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 import mujoco
 import numpy as np
+import pinocchio as pin
 from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
+T = TypeVar("T")
 
 SIDES: tuple[str, ...] = ("left", "right")
 """Arm sides, as in the model's names (``hand_left``, ``hand_right``)."""
@@ -60,145 +63,48 @@ choice of :func:`arm_pose`, an estimate of a relaxed posture. It lies in the arm
 plane, so the rest pose is reproduced exactly."""
 
 
-# -- small rotation helpers ------------------------------------------------------------
+# -- rotations: MuJoCo's (w, x, y, z) quaternions at the interface, Pinocchio's algebra --
 
 
-def quat_from_mat(rotation: FloatArray) -> FloatArray:
-    """Unit quaternion ``(w, x, y, z)`` of a 3 x 3 rotation matrix."""
-    quat = np.empty(4)
-    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(rotation, dtype=np.float64).ravel())
-    return quat
+def quat_of(rotation: pin.Quaternion | FloatArray) -> FloatArray:
+    """MuJoCo's ``(w, x, y, z)`` array of a Pinocchio quaternion or a 3 x 3 rotation."""
+    q = rotation if isinstance(rotation, pin.Quaternion) else pin.Quaternion(rotation)
+    return np.array([q.w, q.x, q.y, q.z])
 
 
-def mat_from_quat(quat: FloatArray) -> FloatArray:
-    """3 x 3 rotation matrix of a quaternion ``(w, x, y, z)``."""
-    mat = np.empty(9)
-    mujoco.mju_quat2Mat(mat, np.asarray(quat, dtype=np.float64))
-    return mat.reshape(3, 3)
+def pin_quat(quat: FloatArray | Sequence[float]) -> pin.Quaternion:
+    """The Pinocchio quaternion of MuJoCo's ``(w, x, y, z)`` (normalised)."""
+    w, x, y, z = (float(c) for c in quat)
+    q = pin.Quaternion(w, x, y, z)
+    q.normalize()
+    return q
 
 
-def quat_mul(a: FloatArray, b: FloatArray) -> FloatArray:
-    """Quaternion product ``a * b`` (rotation ``b`` first, then ``a``)."""
-    out = np.empty(4)
-    mujoco.mju_mulQuat(out, np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64))
-    return out
+def yaw_rotation(yaw_rad: float) -> FloatArray:
+    """3 x 3 rotation by ``yaw_rad`` about the world z axis."""
+    return pin.utils.rotate("z", float(yaw_rad))
 
 
 def yaw_quat(yaw_rad: float) -> FloatArray:
-    """Quaternion of a rotation by ``yaw_rad`` about the world z axis."""
-    return np.array([math.cos(0.5 * yaw_rad), 0.0, 0.0, math.sin(0.5 * yaw_rad)])
+    """MuJoCo quaternion of a rotation by ``yaw_rad`` about the world z axis."""
+    return quat_of(yaw_rotation(yaw_rad))
 
 
 def yaw_of_quat(quat: FloatArray) -> float:
     """Heading (rad) of the x axis of the frame ``quat``, projected on the floor."""
-    # Python floats are the same doubles as float64 elements (other dtypes unpacked as is).
-    exact = isinstance(quat, np.ndarray) and quat.dtype == np.float64
-    w, x, y, z = quat.tolist() if exact else quat
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    x_axis = pin_quat(quat).matrix()[:, 0]
+    return math.atan2(float(x_axis[1]), float(x_axis[0]))
 
 
-def rot_z(yaw_rad: float) -> FloatArray:
-    """3 x 3 rotation about z."""
-    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+def heading(yaw_rad: float) -> FloatArray:
+    """Horizontal unit vector of heading ``yaw_rad`` (world)."""
+    return np.array([math.cos(yaw_rad), math.sin(yaw_rad), 0.0])
 
 
-def norm3(vector: FloatArray) -> float:
-    """Euclidean norm of a 1-D float64 array: ``np.linalg.norm``'s result, bit for bit (it is
-    ``sqrt(x.dot(x))`` there too), without its microseconds of argument handling."""
-    return math.sqrt(vector.dot(vector))
-
-
-def _yaw_key(yaw_rad: float) -> float | tuple[str, float]:
-    """Cache key of a heading: the float itself, except that -0.0 and 0.0 (equal, with
-    different bits in their rotations) get keys of their own."""
-    yaw = float(yaw_rad)  # hashable for any real scalar (a 0-d array too)
-    return yaw if yaw != 0.0 else ("zero", math.copysign(1.0, yaw))
-
-
-_rot_cache: dict[float | tuple[str, float], tuple[FloatArray, FloatArray]] = {}
-
-
-def _yaw_frame(yaw_rad: float) -> tuple[FloatArray, FloatArray]:
-    """``(rot_z(yaw_rad), yaw_quat(yaw_rad))``, cached per heading and read-only (the
-    same bits as building them: a pure function of ``yaw_rad``)."""
-    key = _yaw_key(yaw_rad)
-    frame = _rot_cache.get(key)
-    if frame is None:
-        R = rot_z(yaw_rad)
-        q = yaw_quat(yaw_rad)
-        R.flags.writeable = False
-        q.flags.writeable = False
-        if len(_rot_cache) > 256:
-            _rot_cache.clear()
-        frame = _rot_cache[key] = (R, q)
-    return frame
-
-
-def _cross_z(rate: float, b: FloatArray) -> FloatArray:
-    """``cross3([0, 0, rate], b)``, the same operations (so the same bits, signed zeros
-    included) for a float ``rate``."""
-    b0, b1, b2 = b.tolist()
-    return np.array([0.0 * b2 - rate * b1, rate * b0 - 0.0 * b2, 0.0 * b1 - 0.0 * b0])
-
-
-def _array_equal3(a: FloatArray, b: FloatArray) -> bool:
-    """``np.array_equal`` of two arrays of the same shape (element-wise ``==``)."""
-    return a.shape == b.shape and bool((a == b).all())
-
-
-_EYE3 = np.eye(3)
-_EYE3.flags.writeable = False
-
-
-def cross3(a: FloatArray | Sequence[float], b: FloatArray | Sequence[float]) -> FloatArray:
-    """Cross product of two 3-vectors: ``np.cross``'s result, bit for bit, without its
-    several microseconds of general-case overhead."""
-    a0, a1, a2 = np.asarray(a, dtype=np.float64).tolist()
-    b0, b1, b2 = np.asarray(b, dtype=np.float64).tolist()
-    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
-
-
-def rotation_between(a: FloatArray, b: FloatArray) -> FloatArray:
-    """Smallest rotation (3 x 3) taking unit vector ``a`` onto unit vector ``b``."""
-    axis = cross3(a, b)
-    sin = norm3(axis)
-    cos = float(np.dot(a, b))
-    if sin < 1e-9:
-        if cos > 0.0:
-            return np.eye(3)
-        # Half turn about any axis perpendicular to a.
-        perp = cross3(a, [1.0, 0.0, 0.0])
-        if np.linalg.norm(perp) < 1e-6:
-            perp = cross3(a, [0.0, 1.0, 0.0])
-        perp /= np.linalg.norm(perp)
-        return 2.0 * np.outer(perp, perp) - np.eye(3)
-    k0, k1, k2 = (axis / sin).tolist()
-    K = np.array([[0.0, -k2, k1], [k2, 0.0, -k0], [-k1, k0, 0.0]])
-    return _EYE3 + sin * K + (1.0 - cos) * (K @ K)
-
-
-def slerp(q0: FloatArray, q1: FloatArray, s: float) -> FloatArray:
-    """Spherical interpolation from ``q0`` (``s = 0``) to ``q1`` (``s = 1``)."""
-    q0 = np.asarray(q0, dtype=np.float64)
-    q1 = np.asarray(q1, dtype=np.float64)
-    dot = float(np.dot(q0, q1))
-    if dot < 0.0:
-        q1, dot = -q1, -dot
-    if dot > 0.9995:
-        out = q0 + s * (q1 - q0)
-        return out / np.linalg.norm(out)
-    theta = math.acos(min(1.0, dot))
-    return (math.sin((1.0 - s) * theta) * q0 + math.sin(s * theta) * q1) / math.sin(theta)
-
-
-def unit(vector: FloatArray) -> FloatArray:
+def unit(vector: FloatArray | Sequence[float]) -> FloatArray:
     """``vector`` scaled to unit length (ValueError for a zero vector)."""
-    if isinstance(vector, np.ndarray) and vector.dtype == np.float64 and vector.ndim == 1:
-        norm = norm3(vector)
-    else:  # other types: the norm as np.linalg.norm takes it, in their own precision
-        norm = float(np.linalg.norm(vector))
     vector = np.asarray(vector, dtype=np.float64)
+    norm = float(np.linalg.norm(vector))
     if norm < 1e-12:
         raise ValueError("cannot normalise a zero vector")
     return vector / norm
@@ -349,6 +255,8 @@ class HumanHandles:
         geom_ids: the person's collision geoms (``contype`` or ``conaffinity`` non-zero).
         hand_geom: the hand's collision geom by side.
         shoulder_site: the site id of ``shoulder_<side>``.
+        frame_cache: the rest and arm frames of this person by heading, built on first use
+            (internal: read-only arrays, never compared).
     """
 
     index: int
@@ -368,6 +276,9 @@ class HumanHandles:
     geom_ids: FloatArray = field(hash=False, default_factory=lambda: np.zeros(0, int))
     hand_geom: dict[str, int] = field(hash=False, default_factory=dict)
     shoulder_site: dict[str, int] = field(hash=False, default_factory=dict)
+    frame_cache: dict[tuple, object] = field(
+        default_factory=dict, init=False, repr=False, compare=False, hash=False
+    )
 
     @classmethod
     def from_model(cls, model: mujoco.MjModel, index: int) -> HumanHandles:
@@ -391,8 +302,8 @@ class HumanHandles:
         base_mocap = int(model.body_mocapid[base_body])
         p_base = data.xpos[base_body].copy()
         yaw = yaw_of_quat(data.xquat[base_body])
-        R_base = rot_z(yaw)
-        q_base_inv = yaw_quat(-yaw)
+        R_base = yaw_rotation(yaw)
+        q_base_inv = pin.Quaternion(R_base).conjugate()
 
         segment_body: dict[str, int] = {}
         segment_mocap: dict[str, int] = {}
@@ -410,7 +321,7 @@ class HumanHandles:
             segment_qpos[seg] = int(model.jnt_qposadr[joint])
             segment_dof[seg] = int(model.jnt_dofadr[joint])
             rest_pos[seg] = R_base.T @ (data.xpos[target] - p_base)
-            rest_quat[seg] = quat_mul(q_base_inv, data.xquat[target])
+            rest_quat[seg] = quat_of(q_base_inv * pin_quat(data.xquat[target]))
             welds[seg] = _weld_params(model, prefix + seg + "_weld", body)
 
         arms = {side: _arm_geometry(model, data, prefix, side, R_base) for side in SIDES}
@@ -502,7 +413,7 @@ class HumanHandles:
         :func:`arm_pose` with a neutral wrist.
         """
         arm = self.arms[side]
-        R = rot_z(yaw_rad)
+        R = yaw_rotation(yaw_rad)
         shoulder = self.shoulder_for_base(side, base_pos, yaw_rad)
         elbow = shoulder + arm.upper_arm_m * (R @ np.array(arm.upper_arm_axis_rest))
         theta = 0.5 * math.pi * min(max(posture, 0.0), 1.0)
@@ -563,7 +474,7 @@ class HumanHandles:
         perpendicular to the palm normal; the thumb is kept up).
         """
         n = unit(palm_normal)
-        R_person = rot_z(yaw_rad)
+        R_person = yaw_rotation(yaw_rad)
         forward = R_person @ np.array([1.0, 0.0, 0.0])
         outward = R_person @ np.array([0.0, 1.0 if side == "left" else -1.0, 0.0])
         if fingers_hint is not None:
@@ -573,10 +484,10 @@ class HumanHandles:
                 return self.palm_facing_quat(side, palm_normal, yaw_rad)
             fingers = unit(hint)
             y_axis = n * float(np.sign(self.arms[side].palm_normal_in_hand[1]))
-            z_axis = cross3(fingers, y_axis)
+            z_axis = pin.skew(fingers) @ y_axis
             if z_axis[2] < 0.0:
                 fingers, z_axis = -fingers, -z_axis
-            return quat_from_mat(np.column_stack([fingers, y_axis, z_axis]))
+            return quat_of(np.column_stack([fingers, y_axis, z_axis]))
         if abs(float(n[2])) < 0.8:
             hint = outward - float(np.dot(outward, n)) * n
             if np.linalg.norm(hint[:2]) < 0.2:  # palm facing sideways: fingers forward
@@ -588,12 +499,11 @@ class HumanHandles:
         palm_local = np.array(self.arms[side].palm_normal_in_hand)
         # The hand frame's y axis is the palm normal, up to its sign per side.
         y_axis = n * float(np.sign(palm_local[1]))
-        z_axis = cross3(fingers, y_axis)
+        z_axis = pin.skew(fingers) @ y_axis
         if abs(float(n[2])) < 0.8 and z_axis[2] < 0.0:  # keep the thumb up
             fingers = -fingers
             z_axis = -z_axis
-        R = np.column_stack([fingers, y_axis, z_axis])
-        return quat_from_mat(R)
+        return quat_of(np.column_stack([fingers, y_axis, z_axis]))
 
     def arm_pose(
         self,
@@ -643,15 +553,15 @@ def arm_pose(
 
     def solve(wrist: FloatArray) -> FloatArray:
         to_wrist = wrist - shoulder
-        dist = norm3(to_wrist)
-        n = to_wrist / dist if dist > 1e-9 else c.R_person @ np.array([1.0, 0.0, 0.0])
+        dist = float(np.linalg.norm(to_wrist))
+        n = to_wrist / dist if dist > 1e-9 else c.R_person[:, 0]
         d = min(max(dist, d_min), d_max)
         a = (l_diff_sq + d * d) / (2.0 * d)
         h = math.sqrt(max(l1_sq - a * a, 0.0))
         perp = pole - float(pole.dot(n)) * n
-        norm = norm3(perp)
+        norm = float(np.linalg.norm(perp))
         if norm < 1e-6:
-            perp = c.R_person @ np.array([-1.0, 0.0, 0.0])
+            perp = -c.R_person[:, 0]
             perp = perp - float(perp.dot(n)) * n
             perp = unit(perp)
         else:
@@ -659,38 +569,29 @@ def arm_pose(
         return shoulder + a * n + h * perp
 
     if hand_quat is not None:
-        R_hand = mat_from_quat(hand_quat)
-        wrist = hand + R_hand @ c.wrist_in_hand
+        wrist = hand + pin_quat(hand_quat).matrix() @ c.wrist_in_hand
         elbow = solve(wrist)
     else:
         reach_hand = c.reach_hand_m
-        wrist = hand - reach_hand * _unit(hand - shoulder)
+        wrist = hand - reach_hand * unit(hand - shoulder)
         elbow = solve(wrist)
         for _ in range(6):
-            wrist = hand - reach_hand * _unit(wrist - elbow)
+            wrist = hand - reach_hand * unit(wrist - elbow)
             elbow = solve(wrist)
-    forearm_axis = _unit(wrist - elbow)
-    upper_axis = _unit(elbow - shoulder)
+    forearm_axis = unit(wrist - elbow)
+    upper_axis = unit(elbow - shoulder)
 
-    R_fore = rotation_between(c.rest_fore, forearm_axis)
-    q_upper = quat_mul(quat_from_mat(rotation_between(c.rest_upper, upper_axis)), c.q_upper)
-    q_fore_turn = quat_from_mat(R_fore)
-    q_fore = quat_mul(q_fore_turn, c.q_fore)
-    if hand_quat is None:
-        hand_quat = quat_mul(q_fore_turn, c.q_hand)
+    R_fore_turn = pin.Quaternion.FromTwoVectors(c.rest_fore, forearm_axis).matrix()
+    R_upper_turn = pin.Quaternion.FromTwoVectors(c.rest_upper, upper_axis).matrix()
+    hand_out = quat_of(R_fore_turn @ c.R_hand_rest) if hand_quat is None else np.array(
+        hand_quat, dtype=np.float64)
     return {
-        c.names[0]: (shoulder + c.upper_arm_com_m * upper_axis, q_upper),
-        c.names[1]: (elbow + c.forearm_com_m * forearm_axis, q_fore),
-        c.names[2]: (hand.copy(), np.asarray(hand_quat, dtype=np.float64)),
+        c.names[0]: (shoulder + c.upper_arm_com_m * upper_axis,
+                     quat_of(R_upper_turn @ c.R_upper_rest)),
+        c.names[1]: (elbow + c.forearm_com_m * forearm_axis,
+                     quat_of(R_fore_turn @ c.R_fore_rest)),
+        c.names[2]: (hand.copy(), hand_out),
     }
-
-
-def _unit(vector: FloatArray) -> FloatArray:
-    """:func:`unit` of a 1-D float64 array (the same bits, less argument handling)."""
-    norm = norm3(vector)
-    if norm < 1e-12:
-        raise ValueError("cannot normalise a zero vector")
-    return vector / norm
 
 
 _POLE_UNIT_IN_PERSON = unit(ELBOW_POLE_IN_PERSON)
@@ -698,12 +599,10 @@ _POLE_UNIT_IN_PERSON = unit(ELBOW_POLE_IN_PERSON)
 
 @dataclass(frozen=True)
 class _RestFrame:
-    """A person's rest pose at one heading, computed once (read-only arrays, each built by
-    the operations :meth:`HumanHandles.rest_segment_pose` and
-    :meth:`HumanHandles.shoulder_for_base` used per call, so the same bits).
+    """A person's rest pose at one heading, computed once (read-only arrays).
 
     Attributes:
-        offset: ``rot_z(yaw) @ rest_pos_in_base[seg]`` by segment.
+        offset: ``yaw_rotation(yaw) @ rest_pos_in_base[seg]`` by segment.
         quat: ``yaw_quat(yaw) * rest_quat_in_base[seg]`` by segment.
         shoulder: the shoulder site from the torso's COM, by side (world axes).
     """
@@ -713,39 +612,46 @@ class _RestFrame:
     shoulder: dict[str, FloatArray]
 
 
-_rest_frames: dict[tuple, tuple[HumanHandles, _RestFrame]] = {}
+_FRAME_CACHE_SIZE = 256
+"""Headings whose frames a person keeps (a walk turns through a few hundred)."""
+
+
+def _cached(handles: HumanHandles, key: tuple, build: Callable[[], T]) -> T:
+    """``handles``' frame cache: the value of ``key``, built on first use."""
+    cache = handles.frame_cache
+    value = cache.get(key)
+    if value is None:
+        if len(cache) >= _FRAME_CACHE_SIZE:
+            cache.clear()
+        value = cache[key] = build()
+    return value
 
 
 def _rest_frame(handles: HumanHandles, yaw_rad: float) -> _RestFrame:
-    """The cached :class:`_RestFrame` of ``handles`` at heading ``yaw_rad`` (the cache holds
-    ``handles``, so its id is not reused while cached)."""
-    key = (id(handles), _yaw_key(yaw_rad))
-    entry = _rest_frames.get(key)
-    if entry is not None and entry[0] is handles:
-        return entry[1]
-    R = rot_z(yaw_rad)
-    q = yaw_quat(yaw_rad)
-    offset = {seg: R @ handles.rest_pos_in_base[seg] for seg in SEGMENTS}
-    quat = {seg: quat_mul(q, handles.rest_quat_in_base[seg]) for seg in SEGMENTS}
-    R_torso = mat_from_quat(quat["torso"])
-    shoulder = {
-        side: R_torso @ np.array(handles.arms[side].shoulder_in_torso_m) for side in SIDES
-    }
-    for values in (offset, quat, shoulder):
-        for value in values.values():
-            value.flags.writeable = False
-    frame = _RestFrame(offset, quat, shoulder)
-    if len(_rest_frames) > 256:
-        _rest_frames.clear()
-    _rest_frames[key] = (handles, frame)
-    return frame
+    """The :class:`_RestFrame` of ``handles`` at heading ``yaw_rad`` (cached per person)."""
+
+    def build() -> _RestFrame:
+        R = yaw_rotation(yaw_rad)
+        q = pin.Quaternion(R)
+        offset = {seg: R @ handles.rest_pos_in_base[seg] for seg in SEGMENTS}
+        rotations = {seg: q * pin_quat(handles.rest_quat_in_base[seg]) for seg in SEGMENTS}
+        quat = {seg: quat_of(r) for seg, r in rotations.items()}
+        R_torso = rotations["torso"].matrix()
+        shoulder = {
+            side: R_torso @ np.array(handles.arms[side].shoulder_in_torso_m) for side in SIDES
+        }
+        for values in (offset, quat, shoulder):
+            for value in values.values():
+                value.flags.writeable = False
+        return _RestFrame(offset, quat, shoulder)
+
+    return _cached(handles, ("rest", float(yaw_rad)), build)
 
 
 @dataclass(frozen=True)
 class _ArmFrame:
-    """What :func:`arm_pose` needs of one arm at one heading, computed once (each array
-    built by the same operations as before, so the same bits; internal, never handed out
-    nor written to)."""
+    """What :func:`arm_pose` needs of one arm at one heading, computed once (internal, never
+    handed out nor written to). ``R_*_rest``: the segments' rest orientations (world)."""
 
     names: tuple[str, str, str]
     R_person: FloatArray
@@ -760,48 +666,42 @@ class _ArmFrame:
     forearm_com_m: float
     rest_upper: FloatArray
     rest_fore: FloatArray
-    q_upper: FloatArray
-    q_fore: FloatArray
-    q_hand: FloatArray
-
-
-_arm_frames: dict[tuple, tuple[HumanHandles, _ArmFrame]] = {}
+    R_upper_rest: FloatArray
+    R_fore_rest: FloatArray
+    R_hand_rest: FloatArray
 
 
 def _arm_frame(handles: HumanHandles, side: str, yaw_rad: float) -> _ArmFrame:
-    """The cached :class:`_ArmFrame` of ``handles``' arm ``side`` at heading ``yaw_rad``
-    (the cache holds ``handles``, so its id is not reused while cached)."""
-    key = (id(handles), side, _yaw_key(yaw_rad))
-    entry = _arm_frames.get(key)
-    if entry is not None and entry[0] is handles:
-        return entry[1]
-    arm = handles.arms[side]
-    R_person, q_person = _yaw_frame(yaw_rad)
-    L1, L2 = arm.upper_arm_m, arm.forearm_m
-    wrist_in_hand = np.array(arm.wrist_in_hand_m)
-    names = (f"upper_arm_{side}", f"forearm_{side}", f"hand_{side}")
-    frame = _ArmFrame(
-        names=names,
-        R_person=R_person,
-        pole=R_person @ _POLE_UNIT_IN_PERSON,
-        wrist_in_hand=wrist_in_hand,
-        reach_hand_m=float(np.linalg.norm(wrist_in_hand)),
-        dist_min_m=abs(L1 - L2) + 1e-4,
-        dist_max_m=L1 + L2 - 1e-6,
-        l_diff_sq_m2=L1 * L1 - L2 * L2,
-        l1_sq_m2=L1 * L1,
-        upper_arm_com_m=arm.upper_arm_com_m,
-        forearm_com_m=arm.forearm_com_m,
-        rest_upper=R_person @ np.array(arm.upper_arm_axis_rest),
-        rest_fore=R_person @ np.array(arm.forearm_axis_rest),
-        q_upper=quat_mul(q_person, handles.rest_quat_in_base[names[0]]),
-        q_fore=quat_mul(q_person, handles.rest_quat_in_base[names[1]]),
-        q_hand=quat_mul(q_person, handles.rest_quat_in_base[names[2]]),
-    )
-    if len(_arm_frames) > 256:
-        _arm_frames.clear()
-    _arm_frames[key] = (handles, frame)
-    return frame
+    """The :class:`_ArmFrame` of ``handles``' arm ``side`` at heading ``yaw_rad`` (cached
+    per person)."""
+
+    def build() -> _ArmFrame:
+        arm = handles.arms[side]
+        R_person = yaw_rotation(yaw_rad)
+        L1, L2 = arm.upper_arm_m, arm.forearm_m
+        wrist_in_hand = np.array(arm.wrist_in_hand_m)
+        names = (f"upper_arm_{side}", f"forearm_{side}", f"hand_{side}")
+        rest = [R_person @ pin_quat(handles.rest_quat_in_base[n]).matrix() for n in names]
+        return _ArmFrame(
+            names=names,
+            R_person=R_person,
+            pole=R_person @ _POLE_UNIT_IN_PERSON,
+            wrist_in_hand=wrist_in_hand,
+            reach_hand_m=float(np.linalg.norm(wrist_in_hand)),
+            dist_min_m=abs(L1 - L2) + 1e-4,
+            dist_max_m=L1 + L2 - 1e-6,
+            l_diff_sq_m2=L1 * L1 - L2 * L2,
+            l1_sq_m2=L1 * L1,
+            upper_arm_com_m=arm.upper_arm_com_m,
+            forearm_com_m=arm.forearm_com_m,
+            rest_upper=R_person @ np.array(arm.upper_arm_axis_rest),
+            rest_fore=R_person @ np.array(arm.forearm_axis_rest),
+            R_upper_rest=rest[0],
+            R_fore_rest=rest[1],
+            R_hand_rest=rest[2],
+        )
+
+    return _cached(handles, ("arm", side, float(yaw_rad)), build)
 
 
 def _weld_params(model: mujoco.MjModel, weld: str, body: int) -> WeldParams:
@@ -841,7 +741,7 @@ def _arm_geometry(
     if int(geom.type[0]) != int(mujoco.mjtGeom.mjGEOM_ELLIPSOID):
         raise ValueError(f"{geom.name}: expected an ellipsoid hand geom")
     # Support of the ellipsoid along the palm normal (geom frame = hand frame here).
-    R_geom = mat_from_quat(np.asarray(geom.quat, dtype=np.float64))
+    R_geom = pin_quat(geom.quat).matrix()
     n_geom = R_geom.T @ palm_normal
     depth = float(np.sqrt(np.sum((np.asarray(geom.size) * n_geom) ** 2)))
     depth += float(np.dot(np.asarray(geom.pos), palm_normal))
@@ -898,23 +798,17 @@ class WeldTracker:
         c = weld.damping_n_s_per_m / weld.mass_kg
         A = np.array([[1.0 - h * h * k, h * (1.0 - h * c)], [-h * k, 1.0 - h * c]])
         b = np.array([h * h * k, h * k])
-        Phi = np.eye(2)
-        Gamma = np.zeros(2)
-        for _ in range(n):
-            Phi = A @ Phi
-            Gamma = A @ Gamma + b
+        Phi = np.linalg.matrix_power(A, n)
+        Gamma = sum((np.linalg.matrix_power(A, i) @ b for i in range(n)), np.zeros(2))
         self.weld = weld
         self.n_substeps = n
         self.control_dt_s = n * h
         self.Phi = Phi
         self.Gamma = Gamma
-        self._w = np.array([1.0, self.control_dt_s**2])
-        self._gain = self._w * Gamma / float(np.dot(self._w * Gamma, Gamma))
+        w = np.array([1.0, self.control_dt_s**2])
+        self.gain = w * Gamma / float(np.dot(w * Gamma, Gamma))
+        """Least-squares inverse of ``Gamma`` (position, and velocity times the step)."""
         self.max_offset_m = force_cap_n / weld.stiffness_n_per_m
-        # Phi's and the gain's elements as numpy scalars, unpacked once (what indexing
-        # gives per call: the same values and the same type promotion).
-        self._phi_f = tuple(Phi.ravel())
-        self._gain_f = tuple(self._gain)
 
     def target(
         self,
@@ -935,19 +829,12 @@ class WeldTracker:
                 the prediction when ``feedback`` is 0).
             feedback: 0 (feedforward) to 1 (deadbeat), see the class docstring.
         """
-        x0 = feedback * pos_m + (1.0 - feedback) * desired_now_pos_m
-        v0 = feedback * vel_m_s + (1.0 - feedback) * desired_now_vel_m_s
-        phi00, phi01, phi10, phi11 = self._phi_f
-        g0, g1 = self._gain_f
-        pred_x = phi00 * x0 + phi01 * v0
-        pred_v = phi10 * x0 + phi11 * v0
-        u = g0 * (goal_pos_m - pred_x) + g1 * (goal_vel_m_s - pred_v)
-        offset = u - pos_m
-        exact = offset.ndim == 1 and offset.dtype == np.float64
-        norm = norm3(offset) if exact else float(np.linalg.norm(offset))
-        if norm > self.max_offset_m:
-            u = pos_m + offset * (self.max_offset_m / norm)
-        return u
+        rows = [np.atleast_2d(np.asarray(a, dtype=np.float64)) for a in (
+            pos_m, vel_m_s, goal_pos_m, goal_vel_m_s, desired_now_pos_m, desired_now_vel_m_s)]
+        return weld_targets(
+            self.Phi.reshape(1, 4), self.gain.reshape(1, 2), np.array([self.max_offset_m]),
+            *rows, np.array([[float(feedback)]]),
+        )[0]
 
     def orientation_target(
         self, quat: FloatArray, omega_world: FloatArray, goal_quat: FloatArray
@@ -958,39 +845,53 @@ class WeldTracker:
         its translational ones (``assets/human/README.md``), so the same one-step model
         applies to the rotation vector of the error (world axes, small angles).
         """
-        error = quat_to_rotvec(quat_mul(quat, quat_conj(goal_quat)))
+        goal = pin_quat(goal_quat)
+        error = pin.log3(pin_quat(quat) * goal.conjugate())
         pred_e = self.Phi[0, 0] * error + self.Phi[0, 1] * omega_world
         pred_w = self.Phi[1, 0] * error + self.Phi[1, 1] * omega_world
-        offset = -(self._gain[0] * pred_e + self._gain[1] * pred_w)
+        offset = -(self.gain[0] * pred_e + self.gain[1] * pred_w)
         angle = float(np.linalg.norm(offset))
         if angle > 1.0:  # at most a radian ahead of the goal
             offset *= 1.0 / angle
-        return quat_mul(rotvec_to_quat(offset), goal_quat)
+        return quat_of(pin.exp3(offset) @ goal.matrix())
 
 
-def quat_to_rotvec(quat: FloatArray) -> FloatArray:
-    """Rotation vector (axis times angle, rad) of a unit quaternion."""
-    q = np.asarray(quat, dtype=np.float64)
-    if q[0] < 0.0:
-        q = -q
-    s = float(np.linalg.norm(q[1:]))
-    if s < 1e-12:
-        return 2.0 * q[1:]
-    return q[1:] / s * (2.0 * math.atan2(s, q[0]))
+def weld_targets(
+    phi: FloatArray,
+    gain: FloatArray,
+    max_offset_m: FloatArray,
+    pos_m: FloatArray,
+    vel_m_s: FloatArray,
+    goal_pos_m: FloatArray,
+    goal_vel_m_s: FloatArray,
+    desired_now_pos_m: FloatArray,
+    desired_now_vel_m_s: FloatArray,
+    feedback: FloatArray,
+) -> FloatArray:
+    """:meth:`WeldTracker.target` of several segments at once, one row each.
 
+    Args:
+        phi: ``(n, 4)``: each segment's ``Phi``, row-major.
+        gain: ``(n, 2)``: each segment's :attr:`WeldTracker.gain`.
+        max_offset_m: ``(n,)``: each segment's :attr:`WeldTracker.max_offset_m` (the force
+            cap over the stiffness).
+        pos_m ... desired_now_vel_m_s: ``(n, 3)`` states (world), as in ``target``.
+        feedback: ``(n, 1)``, as in ``target``.
 
-def rotvec_to_quat(rotvec: FloatArray) -> FloatArray:
-    """Unit quaternion of a rotation vector (rad)."""
-    angle = float(np.linalg.norm(rotvec))
-    if angle < 1e-12:
-        return np.array([1.0, *(0.5 * np.asarray(rotvec))])
-    axis = np.asarray(rotvec) / angle
-    return np.array([math.cos(0.5 * angle), *(math.sin(0.5 * angle) * axis)])
-
-
-def quat_conj(quat: FloatArray) -> FloatArray:
-    """Conjugate (inverse) of a unit quaternion."""
-    return np.array([quat[0], -quat[1], -quat[2], -quat[3]])
+    Returns:
+        The ``(n, 3)`` targets.
+    """
+    x0 = feedback * pos_m + (1.0 - feedback) * desired_now_pos_m
+    v0 = feedback * vel_m_s + (1.0 - feedback) * desired_now_vel_m_s
+    pred_x = phi[:, 0:1] * x0 + phi[:, 1:2] * v0
+    pred_v = phi[:, 2:3] * x0 + phi[:, 3:4] * v0
+    u = gain[:, 0:1] * (goal_pos_m - pred_x) + gain[:, 1:2] * (goal_vel_m_s - pred_v)
+    offset = u - pos_m
+    norm = np.linalg.norm(offset, axis=1)
+    over = norm > max_offset_m
+    if over.any():
+        u[over] = pos_m[over] + offset[over] * (max_offset_m[over] / norm[over])[:, None]
+    return u
 
 
 CARRY_SPEED_M_S = 1.6
@@ -1035,8 +936,8 @@ class HumanDriver:
         self._last_goal: dict[str, tuple[FloatArray, FloatArray]] = {}
         self._last_quat: dict[str, FloatArray] = {}
         self._rest_cache: dict[tuple, dict[str, tuple[FloatArray, FloatArray]]] = {}
-        # The forearm's turn of a posture, (quaternion, matrix) by (side, heading, angle).
-        self._turn_cache: dict[tuple, tuple[FloatArray, FloatArray]] = {}
+        # The forearm's turn of a posture (a rotation matrix) by (side, heading, angle).
+        self._turn_cache: dict[tuple, FloatArray] = {}
         # Steady state (every goal equal to the last one, feedforward only, no hand
         # command): the arguments it holds for, and the mocap poses and targets it gives.
         self._steady_key: tuple | None = None
@@ -1054,12 +955,13 @@ class HumanDriver:
         self._hand_side = {
             seg: (seg.rsplit("_", 1)[-1] if seg.startswith("hand") else None) for seg in SEGMENTS
         }
-        # Each tracker's one-step model, one row per segment: Phi (row-major) and the gain.
+        # Each tracker's one-step model, one row per segment: Phi (row-major), the gain and
+        # the offset cap (for weld_targets).
         self._phi = np.array([self.trackers[seg].Phi.ravel() for seg in SEGMENTS])
-        self._gain = np.array([self.trackers[seg]._gain for seg in SEGMENTS])
+        self._gain = np.array([self.trackers[seg].gain for seg in SEGMENTS])
+        self._max_offset_m = np.array([self.trackers[seg].max_offset_m for seg in SEGMENTS])
         # Squared offset from which the force cap could clip (with a margin for rounding).
-        self._cap_sq_m2 = np.array(
-            [(0.999 * self.trackers[seg].max_offset_m) ** 2 for seg in SEGMENTS])
+        self._cap_sq_m2 = (0.999 * self._max_offset_m) ** 2
         self.posture = 0.0
         """Arm posture of the arms at rest: 0 the model's rest, 1 hanging (see
         :meth:`HumanHandles.posture_hand_pos`); it persists between commands."""
@@ -1130,13 +1032,14 @@ class HumanDriver:
             if steady is not None:
                 return steady
         data.mocap_pos[h.base_mocap] = base
-        data.mocap_quat[h.base_mocap] = _yaw_frame(base_yaw_rad)[1]
+        data.mocap_quat[h.base_mocap] = yaw_quat(base_yaw_rad)
         goals: dict[str, SegmentGoal] = {}
         rate = float(yaw_rate_rad_s)
         frame = _rest_frame(h, base_yaw_rad)
         for seg in TRUNK_SEGMENTS:
             p = base + frame.offset[seg]
-            goals[seg] = SegmentGoal(p, vel + _cross_z(rate, p - base), frame.quat[seg].copy())
+            goals[seg] = SegmentGoal(p, vel + pin.skew(np.array([0.0, 0.0, rate])) @ (p - base),
+                                     frame.quat[seg].copy())
         hands = dict(hands or {})
         if posture is not None:
             self.posture = min(max(float(posture), 0.0), 1.0)
@@ -1210,7 +1113,7 @@ class HumanDriver:
             if key is not None:
                 last = last_goal.get(seg)
                 if last is None or not (
-                    _array_equal3(new_goal[0], last[0]) and _array_equal3(new_goal[1], last[1])
+                    np.array_equal(new_goal[0], last[0]) and np.array_equal(new_goal[1], last[1])
                 ):
                     key = None  # not steady: the next step's targets differ
             last_goal[seg] = new_goal
@@ -1236,12 +1139,7 @@ class HumanDriver:
         x_all: FloatArray,
         v_all: FloatArray,
     ) -> FloatArray:
-        """:meth:`WeldTracker.target` of every segment at once (rows of ``segments``).
-
-        The same element-wise operations as the tracker's, so the same bits; a segment
-        whose target the force cap could clip (checked with a margin) goes through the
-        tracker itself.
-        """
+        """:meth:`WeldTracker.target` of every segment at once (rows of ``segments``)."""
         goal_list = list(goals.values())
         pos = np.array([goal.pos_m for goal in goal_list], dtype=np.float64)
         vel = np.array([goal.vel_m_s for goal in goal_list], dtype=np.float64)
@@ -1255,27 +1153,12 @@ class HumanDriver:
             last_p = np.array([last[0] for last in lasts], dtype=np.float64)
             last_v = np.array([last[1] for last in lasts], dtype=np.float64)
         feedback = np.array([[goal.feedback] for goal in goal_list], dtype=np.float64)
-        x0 = feedback * x_all + (1.0 - feedback) * last_p
-        v0 = feedback * v_all + (1.0 - feedback) * last_v
         if segments == self._segment_list:
-            phi, gain, cap_sq = self._phi, self._gain, self._cap_sq_m2
+            phi, gain, cap = self._phi, self._gain, self._max_offset_m
         else:
             rows = [self._seg_row[seg] for seg in segments]
-            phi, gain, cap_sq = self._phi[rows], self._gain[rows], self._cap_sq_m2[rows]
-        pred_x = phi[:, 0:1] * x0 + phi[:, 1:2] * v0
-        pred_v = phi[:, 2:3] * x0 + phi[:, 3:4] * v0
-        u = gain[:, 0:1] * (pos - pred_x) + gain[:, 1:2] * (vel - pred_v)
-        offset = u - x_all
-        near_cap = np.einsum("ij,ij->i", offset, offset) >= cap_sq
-        if not near_cap.any():
-            return u
-        for i in np.flatnonzero(near_cap):
-            seg = segments[i]
-            u[i] = self.trackers[seg].target(
-                x_all[i], v_all[i], pos[i], vel[i], last_p[i], last_v[i],
-                float(feedback[i, 0]),
-            )
-        return u
+            phi, gain, cap = self._phi[rows], self._gain[rows], self._max_offset_m[rows]
+        return weld_targets(phi, gain, cap, x_all, v_all, pos, vel, last_p, last_v, feedback)
 
     def _steady_output(self, data: mujoco.MjData, key: tuple) -> dict[str, FloatArray] | None:
         """The targets of a command repeated at steady state, or None to compute them.
@@ -1303,7 +1186,7 @@ class HumanDriver:
     def _angular_velocity(self, data: mujoco.MjData, segment: str) -> FloatArray:
         """A segment's angular velocity in world axes (free joints store it in body axes)."""
         dof = self.handles.segment_dof[segment]
-        R = mat_from_quat(self.handles.segment_quat(data, segment))
+        R = pin_quat(self.handles.segment_quat(data, segment)).matrix()
         return R @ data.qvel[dof + 3 : dof + 6]
 
     def _rest_arm_goals(
@@ -1335,7 +1218,7 @@ class HumanDriver:
         if posture_rate != 0.0:
             later = self._posture_pose(side, base, yaw, self.posture + 1e-4)
         for seg, (p, q) in poses.items():
-            v = base_vel + _cross_z(rate, p - base) if yaw_rate != 0.0 else base_vel.copy()
+            v = base_vel + pin.skew(np.array([0.0, 0.0, rate])) @ (p - base)
             if later is not None:
                 v = v + (later[seg][0] - p) / 1e-4 * posture_rate
             goals[seg] = SegmentGoal(p, v, q)
@@ -1351,16 +1234,14 @@ class HumanDriver:
         theta = 0.5 * math.pi * min(max(posture, 0.0), 1.0)
         c = _arm_frame(h, side, yaw)
         frame = _rest_frame(h, yaw)
-        turn_key = (side, _yaw_key(yaw), _yaw_key(theta))
-        turn = self._turn_cache.get(turn_key)
-        if turn is None:
-            lateral = unit(cross3(c.rest_fore, [0.0, 0.0, -1.0]))
-            q_turn = rotvec_to_quat(theta * lateral)
-            turn = (q_turn, mat_from_quat(q_turn))
+        turn_key = (side, float(yaw), theta)
+        R_turn = self._turn_cache.get(turn_key)
+        if R_turn is None:
+            lateral = unit(pin.skew(c.rest_fore) @ np.array([0.0, 0.0, -1.0]))
+            R_turn = pin.exp3(theta * lateral)
             if len(self._turn_cache) > 64:
                 self._turn_cache.clear()
-            self._turn_cache[turn_key] = turn
-        q_turn, R_turn = turn
+            self._turn_cache[turn_key] = R_turn
         base = np.asarray(base)
         shoulder = (base + frame.offset["torso"]) + frame.shoulder[side]
         elbow = shoulder + arm.upper_arm_m * c.rest_upper
@@ -1369,7 +1250,7 @@ class HumanDriver:
             p = base + frame.offset[seg]
             if segment != "upper_arm":
                 p = elbow + R_turn @ (p - elbow)
-                q = quat_mul(q_turn, frame.quat[seg])
+                q = quat_of(R_turn @ pin_quat(frame.quat[seg]).matrix())
             else:
                 q = frame.quat[seg].copy()
             out[seg] = (p, q)
@@ -1388,7 +1269,7 @@ class HumanDriver:
         h = self.handles
         pos = h.posture_hand_pos(side, base_pos_m, base_yaw_rad, self.posture)
         vel = np.zeros(3) if base_vel_m_s is None else np.asarray(base_vel_m_s, dtype=float)
-        vel = vel + cross3([0.0, 0.0, yaw_rate_rad_s], pos - np.asarray(base_pos_m))
+        vel = vel + pin.skew(np.array([0.0, 0.0, yaw_rate_rad_s])) @ (pos - np.asarray(base_pos_m))
         if posture_rate_1_s != 0.0:
             later = h.posture_hand_pos(side, base_pos_m, base_yaw_rad, self.posture + 1e-3)
             vel = vel + (later - pos) / 1e-3 * posture_rate_1_s

@@ -12,9 +12,10 @@ from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
+import pinocchio as pin
 from numpy.typing import NDArray
 
-from phri_envs.humans.body import HumanHandles, cross3
+from phri_envs.humans.body import HumanHandles
 
 FloatArray = NDArray[np.float64]
 
@@ -180,7 +181,7 @@ class RobotView:
         mujoco.mj_objectVelocity(self.model, data, mujoco.mjtObj.mjOBJ_BODY, body, self._vel6, 0)
         # mj_objectVelocity gives a body's velocity at its centre of mass (xipos).
         omega, v_com = self._vel6[:3], self._vel6[3:]
-        return v_com + cross3(omega, np.asarray(point) - data.xipos[body])
+        return v_com + pin.skew(omega) @ (np.asarray(point) - data.xipos[body])
 
     def gap_m(self, data: mujoco.MjData, geom: int, target: str, distmax_m: float = 1.0) -> float:
         """Smallest distance from one geom (a hand) to a target's geoms (m, < 0 penetrating)."""
