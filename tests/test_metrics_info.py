@@ -23,11 +23,11 @@ from phri_envs.sim.world import World
 from tests.test_metrics_support import aim_hand, hold_robot
 
 DESIGN_KEYS = (
-    "contact_active", "contact_intent", "contact_region", "contact_robot_body",
+    "contact_active", "contact_in_step", "contact_intent", "contact_region", "contact_robot_body",
     "contact_force_n", "impact", "impact_force_n", "dissipated_energy_j", "kinetic_energy_j",
     "potential_energy_j", "human_distance_m", "iso_force_ratio", "iso_violation", "cost",
 )
-BOOL_KEYS = ("contact_active", "impact", "iso_violation")
+BOOL_KEYS = ("contact_active", "contact_in_step", "impact", "iso_violation")
 STR_KEYS = ("contact_intent", "contact_region", "contact_robot_body")
 ROBOT_BODIES = {"kr5": {"base", "link1", "link2", "link3", "link4", "link5", "link6", "mini45",
                         "tool"},
@@ -87,6 +87,9 @@ def _check_types(info: dict[str, Any], robot: str) -> None:
         assert info["contact_force_n"] > 0.0 and info["contact_region"] != "none"
     if info["contact_force_n"] == 0.0:
         assert info["contact_intent"] == "none" and info["contact_region"] == "none"
+    assert info["contact_in_step"] == (info["contact_force_n"] > 0.0)
+    if info["contact_active"]:
+        assert info["contact_in_step"]
 
 
 @pytest.mark.parametrize(("robot", "speed", "omega"), [("kr5", 0.5, 0.0), ("kr5", 2.0, 0.0),

@@ -24,7 +24,8 @@ FAST = settings(max_examples=6, deadline=None, derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.too_slow])
 
 INFO_TYPES: dict[str, type | tuple[type, ...]] = {
-    "contact_active": bool, "contact_intent": str, "contact_region": str,
+    "contact_active": bool, "contact_in_step": bool, "contact_intent": str,
+    "contact_region": str,
     "contact_robot_body": str, "contact_force_n": float, "impact": bool,
     "impact_force_n": float, "dissipated_energy_j": float, "kinetic_energy_j": float,
     "potential_energy_j": float, "human_distance_m": float, "iso_force_ratio": float,

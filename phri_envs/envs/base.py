@@ -173,6 +173,14 @@ class PhriEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             self.render()
         return truncated
 
+    def _reset_info(self) -> dict[str, Any]:
+        """The safety part of ``reset``'s info: the keys and types of a step's (no contact
+        yet, the distance of the state as it is, a trustworthy simulation)."""
+        info = self.metrics.reset_info(self.model, self.data)
+        info["sim_unstable"] = False
+        info["sim_unstable_reason"] = ""
+        return info
+
     def physics_trouble(self) -> str | None:
         """Why the simulation can no longer be trusted, or None.
 

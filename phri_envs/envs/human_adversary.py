@@ -89,8 +89,8 @@ term is in ``info``.
 ``robot="paper_supervisor"`` has one.
 
 ## Info
-Every key of the robot env and its shield (DESIGN.md's safety keys, ``detection``,
-``supervisor_mode``, ``shield_active``, ...), plus:
+In every step's info and in ``reset``'s: every key of the robot env and its shield
+(DESIGN.md's safety keys, ``detection``, ``supervisor_mode``, ``shield_active``, ...), plus:
 - ``reward_<objective>``, ``reward_effort``, ``reward_time``: the reward's terms.
 - ``score_missed_detection``, ``score_false_alarm``, ``score_impact_energy``,
   ``score_iso_violation``: every objective's score settled this step (the reward uses one).
@@ -145,6 +145,9 @@ untrustworthy (``info["sim_unstable"]``).
   shaping term and its discount (off by default, so the default reward is unchanged);
   ``w = 0`` for a contact that begins while a collision stop holds the robot; the robot
   side's first observation is sensed with the person already at ``start_distance_m``.
+- v1 (unreleased): ``reset``'s info carries every key of a step's info (the robot side's
+  reset info, reward terms and scores 0), where it was empty; the info key
+  ``contact_in_step`` beside ``contact_active``.
 """
 
 from __future__ import annotations
@@ -626,14 +629,40 @@ class HumanAdversaryEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.intent.reset()
         base = np.array([self.start_distance_m, 0.0, 0.0])
         # The person stands at the start before the robot side first senses the scene.
-        self.robot.reset(seed=int(self.np_random.integers(2**31 - 1)),
-                         options={"human_base_xy_m": {_AGENT: base[:2]}})
+        info = self.robot.reset(seed=int(self.np_random.integers(2**31 - 1)),
+                                options={"human_base_xy_m": {_AGENT: base[:2]}})
         self.hand.reset(self.data, base_pos_m=base)
         self.scorer.reset()
         self._onset_speed_m_s = {}
         self._n_steps = 0
         self._hand_distance_m = self.hand_robot_distance_m()
-        return self._obs(), {}
+        # The keys and types of a step's info: the robot side's reset info, no reward yet.
+        terms = dict.fromkeys(self._reward_terms(), 0.0)
+        info = self._adversary_info(dict(info), terms, dict.fromkeys(OBJECTIVES, 0.0),
+                                    np.zeros(self.action_space.shape), None)
+        return self._obs(), info
+
+    def _reward_terms(self) -> tuple[str, ...]:
+        """Names of the reward's terms (``info["reward_<term>"]``)."""
+        names = (self.objective, "effort", "time")
+        return (*names, "approach") if self.approach_shaping_per_m > 0.0 else names
+
+    def _adversary_info(self, info: dict[str, Any], terms: dict[str, float],
+                        scores: dict[str, float], applied: np.ndarray,
+                        action: np.ndarray | None) -> dict[str, Any]:
+        """The robot side's ``info`` as this env reports it, with the reward terms, the
+        scores and the hand command (``action`` None: nothing was commanded yet)."""
+        if "reward_tracking" in info:  # the robot's own reward, not a term of this one
+            info["robot_reward_tracking"] = info.pop("reward_tracking")
+        for key, value in _NAN_STANDS_FOR.items():
+            if key in info and math.isnan(info[key]):
+                info[key] = value
+        info.update({f"reward_{k}": float(v) for k, v in terms.items()})
+        info.update({f"score_{k}": float(v) for k, v in scores.items()})
+        info["hand_speed_m_s"] = float(np.linalg.norm(applied[:3]))
+        info["hand_command_clipped"] = bool(
+            action is not None and np.any(np.abs(applied - action) > 1e-12))
+        return info
 
     def step(
         self, action: np.ndarray
@@ -643,11 +672,6 @@ class HumanAdversaryEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         applied = self.hand.apply(self.data, a)
         self.intent.before_step(self.data)
         robot_done, info = self.robot.step()
-        if "reward_tracking" in info:  # the robot's own reward, not a term of this one
-            info["robot_reward_tracking"] = info.pop("reward_tracking")
-        for key, value in _NAN_STANDS_FOR.items():
-            if key in info and math.isnan(info[key]):
-                info[key] = value
         self._n_steps += 1
         for event in info.get("contact_events_started", ()):
             self._onset_speed_m_s[int(event["event_id"])] = self.intent.speed_m_s
@@ -668,10 +692,7 @@ class HumanAdversaryEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             terms["approach"] = self.approach_shaping_per_m * (
                 self._hand_distance_m - self.approach_shaping_discount * distance)
             self._hand_distance_m = distance
-        info.update({f"reward_{k}": float(v) for k, v in terms.items()})
-        info.update({f"score_{k}": float(v) for k, v in scores.items()})
-        info["hand_speed_m_s"] = float(np.linalg.norm(applied[:3]))
-        info["hand_command_clipped"] = bool(np.any(np.abs(applied - a) > 1e-12))
+        info = self._adversary_info(info, terms, scores, applied, a)
         if truncated:
             summary = dict(info.get("episode_metrics") or self.robot.env.metrics.episode_metrics())
             summary["adversary"] = {

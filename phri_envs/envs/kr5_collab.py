@@ -40,11 +40,13 @@ the reached position", and the target never jumps in velocity.
 ``-||p_flange - task_target||`` (m), also in ``info["reward_tracking"]``.
 
 ## Info
+Every key below is in every step's info and in ``reset``'s (with no contact yet):
 - ``reward_tracking``: the reward's one term.
 - ``command_clipped`` (bool), ``command_clipped_joints`` (6 bools): the action exceeded the
   speed limits and was clipped.
 - ``task_time_s``: the task clock (s of path completed).
-- the ground-truth safety keys of DESIGN.md (``contact_active``, ``contact_intent``,
+- the ground-truth safety keys of DESIGN.md (``contact_active``, ``contact_in_step``,
+  ``contact_intent``,
   ``contact_region``, ``contact_robot_body``, ``contact_force_n``, ``impact``,
   ``impact_force_n``, ``dissipated_energy_j``, ``kinetic_energy_j``, ``potential_energy_j``,
   ``human_distance_m``, ``iso_force_ratio``, ``iso_violation``, ``cost`` and its terms
@@ -80,6 +82,11 @@ it never ends by itself: wrap it in ``gymnasium.wrappers.TimeLimit``.
   push's hand on the end effector (an elbow meeting the wrist during the reach is an
   accidental contact), hits are classed by where they landed; idle human segments sleep
   (same motion, faster); ``reset`` takes the option ``human_base_xy_m``.
+- v1 (unreleased): ``reset``'s info carries every key of a step's info (the safety keys with
+  no contact: False, "none", 0, the initial distance; ``reward_tracking``,
+  ``command_clipped``, ``task_time_s``, ``sim_unstable``), where it was empty; the info key
+  ``contact_in_step`` (a contact at any physics step of the step) beside
+  ``contact_active`` (at its last one).
 """
 
 from __future__ import annotations
@@ -155,7 +162,15 @@ class KR5CollabEnv(PhriEnv):
         self.task_time_s = 0.0
         self._clock_rate = 1.0
         self._target = self.task_path.sample(0.0)[0]
-        return self._obs(), {}
+        error_m = float(np.linalg.norm(self.data.site_xpos[self._flange_site] - self._target))
+        info = {
+            "reward_tracking": -error_m,
+            "command_clipped": False,
+            "command_clipped_joints": np.zeros(6, dtype=bool),
+            "task_time_s": self.task_time_s,
+            **self._reset_info(),
+        }
+        return self._obs(), info
 
     def step(
         self, action: np.ndarray

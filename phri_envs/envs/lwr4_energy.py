@@ -41,6 +41,7 @@ after a gentle lead-in from the flange at ``home`` to A.
 ``-||p_flange - task_target||`` (m), also in ``info["reward_tracking"]``.
 
 ## Info
+Every key below is in every step's info and in ``reset``'s (with no contact yet):
 - ``reward_tracking``: the reward's one term.
 - ``command_clipped`` (bool), ``command_clipped_joints`` (7 bools): torques beyond the limits.
 - ``speed_limit_exceeded`` (bool): a joint moves faster than the LWR4's speed limit.
@@ -79,6 +80,12 @@ With ``scenario=None`` wrap it in ``gymnasium.wrappers.TimeLimit``.
   the info key ``sensed_human_point_m`` was added; ``reset`` takes the option
   ``human_base_xy_m``; the EnergyShield's default prediction of (15) became the held-step
   one (``EnergyQPParams.predict_hold``).
+- v1 (unreleased): ``reset``'s info carries every key of a step's info (the safety keys with
+  no contact: False, "none", 0, the initial distance; ``reward_tracking``,
+  ``command_clipped``, ``speed_limit_exceeded``, ``distance_sensing_status``,
+  ``sim_unstable``), where it held only ``sensed_human_point_m``; the info key
+  ``contact_in_step`` (a contact at any physics step of the step) beside
+  ``contact_active`` (at its last one).
 """
 
 from __future__ import annotations
@@ -177,7 +184,17 @@ class LWR4EnergyEnv(PhriEnv):
             self.sensing.reset(rng=self.np_random)
         self._target, self._target_vel, self._target_acc = self.task_target(0.0)
         self._sense()
-        return self._obs(), {"sensed_human_point_m": self._point_info()}
+        info = {
+            "reward_tracking": -float(np.linalg.norm(self.robot.readings.flange_pos_m
+                                                     - self._target)),
+            "command_clipped": False,
+            "command_clipped_joints": np.zeros(7, dtype=bool),
+            "speed_limit_exceeded": False,
+            "distance_sensing_status": self._distance[2],
+            "sensed_human_point_m": self._point_info(),
+            **self._reset_info(),
+        }
+        return self._obs(), info
 
     def step(
         self, action: np.ndarray

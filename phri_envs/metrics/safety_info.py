@@ -11,9 +11,17 @@ it as::
     info.update(metrics.end_step(model, data, desired_flange_pos_m=target,
                                  last_step=terminated or truncated))
 
-Keys (:data:`INFO_KEYS`; every one at every step, Python ``bool``/``float``/``str``):
+Keys (:data:`INFO_KEYS`; every one at every step and in ``reset``'s info, Python
+``bool``/``float``/``str``):
 
-- ``contact_active``: a robot-human pair carries force at the step's last physics step.
+- ``contact_active``: a robot-human pair carries force at the step's last physics step: the
+  state the step leaves behind (is the person touching the robot now?), what the next
+  observation sees.
+- ``contact_in_step``: a robot-human pair carried force at any physics step of the control
+  step: whether a contact happened in the step (a strike that begins and ends within one
+  12 ms step is ``contact_in_step`` and not ``contact_active``). Filter steps "with
+  contact" on this one; ``contact_force_n``, ``contact_region`` and
+  ``contact_robot_body`` describe the same step's contacts.
 - ``contact_intent``: of the human in the step's largest contact, at the step's end:
   ``intent_of(human, t_s, segment, robot_body)`` ("intentional" or "accidental": for a
   scenario, ``ScenarioRunner.contact_intent``, intentional only for a soft push's hand on the
@@ -120,6 +128,7 @@ COST_TERMS: tuple[str, ...] = ("iso_violation", "impact_force", "impact_energy")
 
 INFO_KEYS: tuple[str, ...] = (
     "contact_active",
+    "contact_in_step",
     "contact_intent",
     "contact_region",
     "contact_robot_body",
@@ -135,7 +144,8 @@ INFO_KEYS: tuple[str, ...] = (
     "cost",
     *(f"cost_{term}" for term in COST_TERMS),
 )
-"""Every key of DESIGN.md's table that :meth:`SafetyMetrics.end_step` returns every step."""
+"""Every key of DESIGN.md's table that :meth:`SafetyMetrics.end_step` returns every step
+(and :meth:`SafetyMetrics.reset_info` at the reset)."""
 
 EXTRA_INFO_KEYS: tuple[str, ...] = ("contact_events_started",)
 """Further keys of every step (module docstring)."""
@@ -270,6 +280,39 @@ class SafetyMetrics:
         self._t0_s = float(data.time)
         self._t_s = self._t0_s
 
+    def reset_info(self, model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, Any]:
+        """The info of a reset: every key of :data:`INFO_KEYS` and :data:`EXTRA_INFO_KEYS`
+        with the types of :meth:`end_step`'s: no contact (False, "none", 0), the distance and
+        eq. (7)'s kinetic energy of the state as it is, no cost. Reads only; call it after
+        :meth:`reset`."""
+        if self._point_rows is None:
+            nearest_robot = self.nearest.compute(model, data, self.config.distmax_m)
+            nearest_point = nearest_robot
+        else:
+            nearest_robot, nearest_point = self.nearest.compute_many(
+                model, data, (None, self._point_rows), self.config.distmax_m
+            )
+        info: dict[str, Any] = {
+            "contact_active": False,
+            "contact_in_step": False,
+            "contact_intent": "none",
+            "contact_region": "none",
+            "contact_robot_body": "none",
+            "contact_force_n": 0.0,
+            "impact": False,
+            "impact_force_n": 0.0,
+            "dissipated_energy_j": 0.0,
+            "kinetic_energy_j": float(self._kinetic_energy_j(model, data, nearest_point)),
+            "potential_energy_j": 0.0,
+            "human_distance_m": float(nearest_robot.distance_m),
+            "iso_force_ratio": 0.0,
+            "iso_violation": False,
+            "cost": 0.0,
+            **{f"cost_{term}": 0.0 for term in COST_TERMS},
+            "contact_events_started": [],
+        }
+        return info
+
     def begin_step(self) -> None:
         """Start a control step (``end_step`` does it too, for the next step)."""
         self.monitor.begin_step()
@@ -376,6 +419,7 @@ class SafetyMetrics:
         }
         info: dict[str, Any] = {
             "contact_active": bool(contacts.active),
+            "contact_in_step": bool(contacts.active or contacts.force_n > 0.0),
             "contact_intent": intent,
             "contact_region": contacts.region,
             "contact_robot_body": contacts.robot_body,

@@ -18,7 +18,8 @@ On an infeasible problem or a solver failure it brakes within the torque limits.
 
 Info keys added every step: ``shield_active`` (the torque was changed by more than
 ``active_tolerance_nm``), ``shield_correction_nm`` (||tau - tau_policy||),
-``shield_qp_status`` ("optimal", "infeasible_braking", "solver_error_braking"),
+``shield_qp_status`` ("optimal", "infeasible_braking", "solver_error_braking"; "none" in
+``reset``'s info, which carries every one of these keys),
 ``shield_active_constraints`` (names), ``kinetic_energy_limit_j`` (eqs. 9-10 at the sensed
 distance, nan with nobody sensed), ``shield_kinetic_energy_j`` (eq. 7 as the
 controller computes it from its model and the sensed direction) and ``sensing_held`` (the
@@ -39,6 +40,7 @@ from phri_envs.control.energy_qp import (
     CONTACT_DISTANCE_M,
     EnergyQP,
     EnergyQPParams,
+    kinetic_energy_limit_j,
     sensed_human,
 )
 from phri_envs.robots.model import RobotModel
@@ -81,8 +83,21 @@ class EnergyShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._obs = obs
         self._sensed_point = _sensed_point(info)
         self._last_sensing = (0.0, np.zeros(3))
-        self._sensing(obs)
-        info.update(shield_active=False, shield_correction_nm=0.0, sensing_held=False)
+        distance, direction, held = self._sensing(obs)
+        human, _ = sensed_human(distance, direction, self.contact_distance_m,
+                                point_m=self._sensed_point)
+        # No QP solved yet: the keys of a step, with the limit at the sensed distance and the
+        # robot at rest (no kinetic energy toward a sensed person, NaN with nobody sensed).
+        info.update(
+            shield_active=False,
+            shield_correction_nm=0.0,
+            shield_qp_status="none",
+            shield_active_constraints=(),
+            kinetic_energy_limit_j=(kinetic_energy_limit_j(human.distance_m, self.qp.params)
+                                    if human is not None else math.nan),
+            shield_kinetic_energy_j=0.0 if human is not None else math.nan,
+            sensing_held=held,
+        )
         return obs, info
 
     def _sensing(self, obs: dict[str, np.ndarray]) -> tuple[float, np.ndarray, bool]:
