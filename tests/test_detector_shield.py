@@ -147,7 +147,8 @@ def test_collab_and_body_hit_is_a_collision_during_collaboration() -> None:
 
 @pytest.mark.parametrize(
     ("target", "speed_m_s", "hold_s", "hold_force_n"),
-    [("link3", 0.8, 1.0, 60.0), ("link4", 1.5, 0.0, 0.0), ("link4", 0.5, 1.5, 100.0)],
+    # Holds within what a palm presses a handle with (humans.feasibility, 50 N).
+    [("link3", 0.8, 1.0, 40.0), ("link4", 1.5, 0.0, 0.0), ("link4", 0.5, 1.5, 30.0)],
 )
 def test_other_body_hits_during_collaboration_are_detected(
         target: str, speed_m_s: float, hold_s: float, hold_force_n: float) -> None:

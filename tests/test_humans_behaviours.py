@@ -9,6 +9,7 @@ import pytest
 
 from phri_envs.humans import Approach, Hit, SoftPush
 from phri_envs.humans.behaviours import HOLD_RAMP_S, WALK_SPEED_MAX_M_S
+from phri_envs.humans.feasibility import PUSH_NORMAL_ANGLE_MAX_RAD
 from phri_envs.humans.profiles import plateau
 from tests.test_humans_support import Rig, kr5_tool_velocity
 
@@ -124,7 +125,9 @@ def test_soft_push_follows_a_yielding_kr5() -> None:
     tool_before = rig.pin.frame_pose(rig.q0, "tool_handle")[0]
     tool_after = rig.data.site("tool_handle").xpos
     assert tool_before[0] - tool_after[0] > 0.05  # the tool gave 6 cm along the push
-    _assert_push(rig, push, max_perp_ratio=0.3)
+    # Across the push the palm's lateral hold rides the moving, turning handle: the force
+    # across it stays within feasibility's normal-angle bound.
+    _assert_push(rig, push, max_perp_ratio=np.tan(PUSH_NORMAL_ANGLE_MAX_RAD) + 0.1)
 
 
 HIT_CASES = [

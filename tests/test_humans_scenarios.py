@@ -136,7 +136,13 @@ def test_runner_rejects_what_the_model_does_not_have() -> None:
     runner = ScenarioRunner(Scenario([Hit(0.0, "link7", 1.0)], 10.0))
     lwr4 = World("lwr4")
     lwr4.reset()
-    runner.reset(lwr4.model, lwr4.data)  # the LWR4 has a link7
+    # The LWR4 has a link7, but a palm cannot meet that 2.5 cm disc under the wrist's
+    # sphere without touching link6 first: refused, naming what this person can strike.
+    with pytest.raises(ValueError, match=r"^target: events\[0\] \(Hit, human 0\): 'link7' "
+                       r"cannot be struck .*'link6'.*targets this person can strike: \["
+                       r"'tool', .*'link6'\]$"):
+        runner.reset(lwr4.model, lwr4.data)
+    ScenarioRunner(Scenario([Hit(0.0, "link6", 1.0)], 10.0)).reset(lwr4.model, lwr4.data)
 
 
 # -- named scenarios ------------------------------------------------------------------------------
@@ -223,6 +229,17 @@ def test_single_event_scenarios_labels(name: str, robot: str) -> None:
         assert labels[0].hold_s == pytest.approx(3.0)
     if name == "collab_and_body_hit":
         assert labels[1].contact_class == "collision_during_collaboration"
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_random_family_draws_only_what_the_people_can_do(robot: str) -> None:
+    """Every event the random family draws passes feasibility on its robot (the runner's
+    reset would refuse it otherwise): 40 seeds."""
+    world = World(robot)
+    for seed in range(40):
+        world.reset()
+        scenario = make_scenario("random", robot, np.random.default_rng(seed))
+        ScenarioRunner(scenario).reset(world.model, world.data)
 
 
 @pytest.mark.parametrize("robot", ROBOTS)

@@ -43,6 +43,7 @@ class Sample:
     active: dict[int, bool]
     bodies: dict[int, set[str]]
     hand_vel_m_s: dict[int, np.ndarray]
+    hand_pos_m: dict[int, np.ndarray] = field(default_factory=dict)
 
 
 @dataclass
@@ -54,6 +55,15 @@ class Rig:
     duration_s: float | None = None
     command: RobotCommand | None = None
     hand: str = "right"
+    lwr4_kp_nm_per_rad: float = LWR4_HOLD_KP_NM_PER_RAD
+    lwr4_kd_nms_per_rad: float = LWR4_HOLD_KD_NMS_PER_RAD
+    lwr4_hold_hz: float | None = None
+    measure_substeps: bool = True
+    """Measure (and let the runner observe contacts) at every physics step; False: at the
+    control step's last one only (cheaper, for the long force grids)."""
+    """If set, the LWR4 is held by a computed-torque PD of this natural frequency (damping
+    ratio 0.7, joint space: M(q) (w^2 e - 1.4 w q_dot) + g(q)) instead of the joint PD: a
+    stiffer hold that stays stable at the 15 ms control period."""
     samples: list[Sample] = field(default_factory=list)
     base_log: list[tuple[float, dict[int, np.ndarray]]] = field(default_factory=list)
 
@@ -84,6 +94,10 @@ class Rig:
             k: int(m.jnt_dofadr[m.body_jntadr[m.body(f"human{k}/hand_{self.hand}").id]])
             for k in self.humans
         }
+        self.hand_qpos = {
+            k: int(m.jnt_qposadr[m.body_jntadr[m.body(f"human{k}/hand_{self.hand}").id]])
+            for k in self.humans
+        }
         self.base_mocap = {k: int(m.body(f"human{k}/base").mocapid[0]) for k in self.humans}
         if self.robot == "kr5":
             self.servo_ids = [m.actuator(f"actuator{i + 1}").id for i in range(6)]
@@ -107,8 +121,13 @@ class Rig:
                 self.data.ctrl[self.damping_ids] = qdot
             return
         q, v = self.world.q_rad, self.world.q_dot_rad_s
-        tau = self.pin.gravity(q) + LWR4_HOLD_KP_NM_PER_RAD * (self.q0 - q)
-        tau -= LWR4_HOLD_KD_NMS_PER_RAD * v
+        if self.lwr4_hold_hz is not None:
+            w = 2.0 * np.pi * self.lwr4_hold_hz
+            tau = self.pin.gravity(q) + self.pin.mass_matrix(q) @ (
+                w * w * (self.q0 - q) - 1.4 * w * v)
+        else:
+            tau = self.pin.gravity(q) + self.lwr4_kp_nm_per_rad * (self.q0 - q)
+            tau -= self.lwr4_kd_nms_per_rad * v
         if extra is not None:
             tau = tau + np.asarray(extra)
         self.data.ctrl[:] = tau
@@ -134,7 +153,8 @@ class Rig:
             active[k] = True
             bodies[k].add(model.body(int(model.geom_bodyid[robot_geom])).name)
         hand_vel = {k: data.qvel[d : d + 3].copy() for k, d in self.hand_dof.items()}
-        self.samples.append(Sample(float(data.time), force, active, bodies, hand_vel))
+        hand_pos = {k: data.qpos[a : a + 3].copy() for k, a in self.hand_qpos.items()}
+        self.samples.append(Sample(float(data.time), force, active, bodies, hand_vel, hand_pos))
         self.runner.after_substep(model, data)
 
     def run(self, until_s: float | None = None) -> Rig:
@@ -143,7 +163,11 @@ class Rig:
         while self.data.time < end - 1e-9:
             self.runner.before_step(self.model, self.data, float(self.data.time), self.dt_s)
             self._robot_control()
-            self.world.step(self.n_sub, after_substep=self._measure)
+            if self.measure_substeps:
+                self.world.step(self.n_sub, after_substep=self._measure)
+            else:
+                self.world.step(self.n_sub)
+                self._measure(self.model, self.data)
             self.base_log.append(
                 (
                     float(self.data.time),

@@ -7,6 +7,7 @@ and the safety signals self-consistent (``cost`` >= 0 and the sum of its terms, 
 from __future__ import annotations
 
 import math
+import re
 
 import gymnasium as gym
 import numpy as np
@@ -135,7 +136,14 @@ def _scenario_run(env_id: str, robot: str, event: SoftPush | Hit | Approach, see
     """The event's scenario under random actions to 0.5 s after its nominal contact."""
     scenario = Scenario(events=[event], duration_s=event.nominal_end_s + 0.5, name="drawn",
                         robot=robot)
-    env = gym.make(env_id, scenario=scenario)
+    try:
+        env = gym.make(env_id, scenario=scenario)
+    except ValueError as error:
+        # What the person cannot do is refused at make, naming the argument
+        # (humans.feasibility), never silently changed.
+        assert re.match(r"^(direction|force_n|hold_force_n|target): events\[0\] ",
+                        str(error)), error
+        return
     obs, _ = env.reset(seed=seed)
     contact_s = event.nominal_contact_s
     until_s = event.nominal_end_s if contact_s is None else min(contact_s + 0.5,

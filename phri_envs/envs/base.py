@@ -82,6 +82,8 @@ class PhriEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         if scenario is not None:
             # Validate the name and the events against this model now (fail at make: an
             # unknown target or person); random scenarios are drawn per reset.
+            # The robot at its start pose, as at every reset (feasibility is judged there).
+            self.world.reset()
             probe = ScenarioRunner(make_scenario(scenario, robot, np.random.default_rng(0)))
             probe.reset(self.world.model, self.world.data, np.random.default_rng(0))
             self.world.reset()
@@ -114,10 +116,10 @@ class PhriEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             self.scenario = make_scenario(self.scenario_spec, self.world.robot, self.np_random)
             self.runner = ScenarioRunner(self.scenario)
             self.runner.reset(self.model, self.data, self.np_random)
-            intent = self.runner.contact_intent
+            intent, behaviours = self.runner.contact_intent, self.runner.behaviour_summary
         else:
-            self.scenario, self.runner, intent = None, None, None
-        self.metrics.reset(self.model, self.data, intent_of=intent)
+            self.scenario, self.runner, intent, behaviours = None, None, None, None
+        self.metrics.reset(self.model, self.data, intent_of=intent, behaviours=behaviours)
 
     def _place_humans(self, options: dict[str, Any] | None) -> None:
         if not options:

@@ -29,6 +29,7 @@ and what the labels report until the real times are known.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -36,7 +37,6 @@ from typing import ClassVar
 
 import mujoco
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
 
 from phri_envs.humans import profiles
@@ -48,8 +48,16 @@ from phri_envs.humans.body import (
     pin_quat,
     quat_of,
 )
+from phri_envs.humans.feasibility import (
+    ContactPlan,
+    ContactPlanner,
+    ContactRequest,
+    InfeasibleError,
+    horizontal,
+    push_force_max_n,
+    stance_for,
+)
 from phri_envs.humans.robot_view import ContactReading, RobotView
-from phri_envs.metrics.iso_ts15066 import BODY_REGIONS
 
 FloatArray = NDArray[np.float64]
 
@@ -59,9 +67,10 @@ HAND_SPEED_MAX_M_S = 2.0
 WALK_SPEED_MAX_M_S = 1.6
 """ISO 13855 walking approach speed (m/s), REFERENCE.md."""
 
-PUSH_FORCE_MAX_N = BODY_REGIONS["hands_fingers"].quasi_static_force_n
-"""Largest push or hold force a scripted hand applies on purpose (N): ISO/TS 15066 Table A.2's
-quasi-static limit for the hands, 140 N."""
+PUSH_FORCE_MAX_N = push_force_max_n()
+"""Largest push, hold or brace force a scripted hand applies on purpose (N): what one arm
+pushes with (110 N, ``feasibility.ARM_PUSH_FORCE_MAX_N``), within ISO/TS 15066 Table A.2's
+quasi-static limit for the hands (140 N)."""
 
 REACH_SPEED_MAX_M_S = 1.5
 """Peak hand speed of a reach toward a target (m/s): below the ISO hand speed, an estimate of
@@ -116,13 +125,21 @@ FORCE_INTEGRAL_GAIN_1_S = 2.0
 """Integral gain on the measured contact force error of a push or hold (1/s): the person
 feeling the force corrects it slowly."""
 
+REPLAN_STANCE_TOLERANCE_M = 0.15
+"""A plan re-made when the reach starts is taken only if its stance is this near where the
+person stands (m): the person does not step again."""
+
+SURFACE_ACCEL_FILTER_S = 0.03
+"""Time constant of the filter on the pressed surface's acceleration (s), an estimate."""
+
 SLIP_OFF_M = 0.08
 """Gap at which a pressing hand that lost its contact counts as slipped off (m)."""
 
-PRESS_LATERAL_FEEDBACK = 0.3
+PRESS_LATERAL_FEEDBACK = 0.7
 """Feedback fraction (:class:`~phri_envs.humans.body.WeldTracker`) across the press
 direction while pressing: the person keeps the palm where it presses, stiffer than the
-relaxed arm's weld (which lets a palm roll off a round handle), an estimate."""
+relaxed arm's weld (which lets a palm roll off a round handle), an estimate. (0.3 held a
+15 N press on the KR5's 17.5 mm handle bar but let a 40 N one roll off it.)"""
 
 LATERAL_CENTRING = 0.0
 """Fraction of its offset from the aim point that a pressing palm recovers per control step
@@ -146,9 +163,6 @@ PUSH_REACH_FRACTION = 0.75
 HIT_REACH_FRACTION = 0.9
 """The same at the contact of a strike (the arm nearly extended)."""
 
-STANCE_MIN_FROM_ROBOT_AXIS_M = 0.45
-"""Closest a stance puts the person's base to the robot's base axis (m): the body keeps
-clear of the robot's lower links."""
 
 INTENTS: tuple[str, ...] = ("intentional", "accidental", "none")
 """Intent labels."""
@@ -259,8 +273,9 @@ class SoftPush:
     Args:
         t_start_s: when the person starts walking toward the robot (s).
         duration_s: length of the force profile, ramps included (s), at least ``2 ramp_s``.
-        force_n: peak force on the tool along ``direction`` (N), in (0, 140] (ISO/TS 15066's
-            quasi-static limit for the hands).
+        force_n: peak force on the tool along ``direction`` (N), in (0, 110] (what one arm
+            pushes with, within ISO/TS 15066's quasi-static limit for the hands:
+            :data:`PUSH_FORCE_MAX_N`).
         direction: push direction, world frame (normalised); the palm faces it, so it
             should point away from the person's side of the tool.
         human: the person's index.
@@ -338,7 +353,7 @@ class Hit:
         direction: strike direction, world frame; None: horizontal, from the person toward
             the target when the behaviour starts.
         hold_s: time pressed after the impact (s): 0, or in [0.5, 600].
-        hold_force_n: force of the hold (N), in (0, 140] when ``hold_s`` > 0, else 0.
+        hold_force_n: force of the hold (N), in (0, 110] when ``hold_s`` > 0, else 0.
         human: the person's index.
         hand: ``"left"`` or ``"right"``.
         walk_s, reach_s: durations of the walk-in and the reach (s).
@@ -535,7 +550,7 @@ class Block:
         duration_s: how long the hand holds its place (s), in (0, 600].
         point_m: where the hand is put (world, m); None: where the robot's tool is when the
             person starts (a point of its path).
-        max_force_n: largest bracing force (N), in (0, 140].
+        max_force_n: largest bracing force (N), in (0, 110].
         human: the person's index.
         hand: ``"left"`` or ``"right"``.
         walk_s, reach_s: durations of the walk-in and the reach (s).
@@ -585,6 +600,22 @@ BEHAVIOUR_TYPES: tuple[type, ...] = (SoftPush, Hit, Approach, Idle, Retreat, Blo
 """Every behaviour class."""
 
 
+def contact_request(spec: Behaviour) -> ContactRequest | None:
+    """What a behaviour asks of :class:`~phri_envs.humans.feasibility.ContactPlanner`: a
+    soft push and a hit with a hold press (the force must be carried by the contact normal),
+    a hit without one strikes; None for behaviours without a planned contact (a block puts
+    the hand at a point: see ``feasibility.ContactPlanner.plan_point``)."""
+    if isinstance(spec, SoftPush):
+        return ContactRequest("push", "tool", spec.direction, spec.hand, PUSH_REACH_FRACTION,
+                              PUSH_STANDOFF_M, force_n=spec.force_n)
+    if isinstance(spec, Hit):
+        approach = 0.5 * spec.speed_m_s * spec.ramp_s + STRIKE_CRUISE_M
+        return ContactRequest("push" if spec.hold_s > 0.0 else "strike", spec.target,
+                              spec.direction, spec.hand, HIT_REACH_FRACTION, approach,
+                              across_link=True, force_n=spec.hold_force_n)
+    return None
+
+
 # -- runtime ---------------------------------------------------------------------------------------
 
 
@@ -598,6 +629,7 @@ class HumanContext:
         driver: sets the person's targets.
         robot: the robot as the person sees it.
         is_human_geom: mask over geoms, True for this person's collision geoms.
+        planner: plans the person's contacts (``feasibility.ContactPlanner``).
     """
 
     model: mujoco.MjModel
@@ -605,6 +637,7 @@ class HumanContext:
     driver: HumanDriver
     robot: RobotView
     is_human_geom: NDArray[np.bool_] = field(repr=False)
+    planner: ContactPlanner = field(repr=False, default=None)  # type: ignore[assignment]
 
 
 @dataclass
@@ -711,51 +744,6 @@ class _HandMove:
 
     def done(self, t_s: float) -> bool:
         return t_s >= self.duration_s - _EPS
-
-
-def horizontal(vector: FloatArray) -> FloatArray | None:
-    """The horizontal part of a vector, normalised; None if it is (nearly) vertical."""
-    h = np.array([vector[0], vector[1], 0.0])
-    norm = float(np.linalg.norm(h))
-    return None if norm < 1e-6 else h / norm
-
-
-def stance_for(
-    handles: HumanHandles,
-    side: str,
-    touch_m: FloatArray,
-    approach: FloatArray,
-    reach_fraction: float,
-    robot_axis_m: FloatArray,
-) -> tuple[FloatArray, float]:
-    """Where to stand (base position, heading) to touch ``touch_m`` with one hand.
-
-    The person faces the horizontal ``approach`` direction with that side's shoulder right
-    behind the point, at ``reach_fraction`` of the arm's reach from it; never closer to the
-    robot's base axis than :data:`STANCE_MIN_FROM_ROBOT_AXIS_M`.
-    """
-    yaw = math.atan2(float(approach[1]), float(approach[0]))
-    floor = handles.rest_base_pos_m.copy()
-    floor[:2] = 0.0
-    shoulder_rel = handles.shoulder_for_base(side, floor, yaw) - floor
-    dz = float(touch_m[2]) - float(shoulder_rel[2] + handles.rest_base_pos_m[2])
-    reach = reach_fraction * handles.arms[side].reach_m
-    r_h = math.sqrt(max(reach * reach - dz * dz, 0.15**2))
-    shoulder_xy = np.asarray(touch_m)[:2] - np.asarray(approach)[:2] * r_h
-    base = handles.rest_base_pos_m.copy()
-    base[:2] = shoulder_xy - shoulder_rel[:2]
-    axis = np.asarray(robot_axis_m)[:2]
-    offset = base[:2] - axis
-    dist = float(np.linalg.norm(offset))
-    if dist < STANCE_MIN_FROM_ROBOT_AXIS_M:
-        # Step back along the approach direction until clear.
-        a = np.asarray(approach)[:2]
-        # Solve |offset - a s| = r_min for the smallest s >= 0.
-        b = float(np.dot(offset, a))
-        c = dist * dist - STANCE_MIN_FROM_ROBOT_AXIS_M**2
-        s = b + math.sqrt(max(b * b - c, 0.0))
-        base[:2] = base[:2] - a * s
-    return base, yaw
 
 
 class BehaviourRuntime:
@@ -884,8 +872,11 @@ class _ContactRuntime(BehaviourRuntime):
 
     REACH_FRACTION = PUSH_REACH_FRACTION
 
-    def __init__(self, spec: Behaviour, ctx: HumanContext, step: StepInput) -> None:
+    def __init__(
+        self, spec: Behaviour, ctx: HumanContext, step: StepInput, plan: ContactPlan | None
+    ) -> None:
         super().__init__(spec, ctx, step)
+        self.plan = plan
         self.side: str = spec.hand  # type: ignore[union-attr]
         self.hand_seg = f"hand_{self.side}"
         self.palm_depth = ctx.handles.arms[self.side].palm_depth_m
@@ -905,35 +896,73 @@ class _ContactRuntime(BehaviourRuntime):
         self.target: str = str(getattr(spec, "target", "tool"))
         if self.target == "path":
             self.target = "tool"
-        self.dir = self._direction(step)
-        touch = self._touch(step.data)
-        approach = horizontal(self.dir)
-        if approach is None:
-            base, _ = ctx.handles.base_pose(step.data)
-            approach = horizontal(touch - base)
+        if plan is not None:
+            # The planned contact: direction, aim point on the target body (it moves with
+            # the robot), the hand's turn and the stance (feasibility.ContactPlanner).
+            self.dir = np.array(plan.direction, dtype=float)
+            self._aim_body = ctx.robot.target_body(plan.target)
+            self._aim_local = np.array(plan.aim_in_body_m, dtype=float)
+            self.stance = np.array(plan.stance_m, dtype=float)
+            self.stance_yaw = plan.stance_yaw_rad
+            self.palm_quat = np.array(plan.hand_quat, dtype=float)
+        else:
+            self.dir = self._direction(step)
+            touch = self._touch(step.data)
+            approach = horizontal(self.dir)
             if approach is None:
-                approach = np.array([1.0, 0.0, 0.0])
-        self.stance, self.stance_yaw = stance_for(
-            ctx.handles,
-            self.side,
-            touch,
-            approach,
-            self.REACH_FRACTION,
-            ctx.robot.base_pos(step.data),
-        )
+                base, _ = ctx.handles.base_pose(step.data)
+                approach = horizontal(touch - base)
+                if approach is None:
+                    approach = np.array([1.0, 0.0, 0.0])
+            self.stance, self.stance_yaw = stance_for(
+                ctx.handles,
+                self.side,
+                touch,
+                approach,
+                self.REACH_FRACTION,
+                ctx.robot.base_pos(step.data),
+            )
+            self.palm_quat = ctx.handles.palm_facing_quat(self.side, self.dir, self.stance_yaw)
         base, yaw = ctx.handles.base_pose(step.data)
         self.walk_in = _Walk(base, yaw, self.stance, self.stance_yaw, self._walk_s)
         self.posture0 = ctx.driver.posture
         self.walk_out: _Walk | None = None
         self.move: _HandMove | None = None
         self.move_goal = np.zeros(3)
-        self.palm_quat = ctx.handles.palm_facing_quat(
-            self.side, self.dir, self.stance_yaw, self._fingers_hint(step)
-        )
+        self._via = np.zeros(3)
+        self._second_leg_s = 0.0
+        self._surface_vel_prev: FloatArray | None = None
+        self._surface_acc = np.zeros(3)
 
-    def _fingers_hint(self, step: StepInput) -> FloatArray | None:
-        """Finger direction for the contact (None: the default of ``palm_facing_quat``)."""
-        return None
+    def _replan_at_reach(self, step: StepInput) -> None:
+        """Re-plan the aim point, the hand's turn and the approach for the robot as it is
+        when the reach starts (it may have moved during the walk), the direction kept; the
+        new plan is taken if its stance is where the person now stands
+        (:data:`REPLAN_STANCE_TOLERANCE_M`), else the walk's plan stays."""
+        request = contact_request(self.spec)
+        if self.plan is None or request is None or self.ctx.planner is None:
+            return
+        request = dataclasses.replace(request, direction=tuple(self.dir))
+        try:
+            plan = self.ctx.planner.plan(step.data, self.ctx.handles, request)
+        except InfeasibleError:
+            return
+        base, _ = self.ctx.handles.base_pose(step.data)
+        if float(np.linalg.norm(np.array(plan.stance_m)[:2] - base[:2])) > \
+                REPLAN_STANCE_TOLERANCE_M:
+            return
+        self.plan = dataclasses.replace(plan, note=self.plan.note, stance_m=self.plan.stance_m,
+                                        stance_yaw_rad=self.plan.stance_yaw_rad)
+        self._aim_local = np.array(plan.aim_in_body_m, dtype=float)
+        self.palm_quat = np.array(plan.hand_quat, dtype=float)
+        # The touch point moves to the new aim (its velocity estimate is the robot's, kept).
+        self.touch = self._touch(step.data)
+        self._prev_touch, self._prev_t = self.touch, step.t_s
+
+    def _planned_touch(self, data: mujoco.MjData) -> FloatArray:
+        """Where the hand's centre meets the plan's aim point, now (world, m)."""
+        aim = data.xpos[self._aim_body] + data.xmat[self._aim_body].reshape(3, 3) @ self._aim_local
+        return self.ctx.robot.touch_point(data, self.target, self.dir, self.palm_depth, aim=aim)
 
     def _stance_now(self, step: StepInput) -> FloatArray:
         """The stance for the touch point as it is now (the heading stays the first one)."""
@@ -1044,20 +1073,40 @@ class _ContactRuntime(BehaviourRuntime):
         )
         if t >= self.walk_in.duration_s - _EPS:
             self._enter("reach", step)
+            self._replan_at_reach(step)
             start_pos, start_quat = self.ctx.driver.rest_hand_pose(
                 self.side, pos, yaw, self.ctx.driver.posture
             )
             goal = self._pre_contact_goal(self.touch)
             reach_s = float(self.spec.reach_s)  # type: ignore[union-attr]
-            self.move = _HandMove(start_pos, start_quat, goal, self.palm_quat, reach_s)
+            # A planned detour (feasibility.ContactPlan.reach_via_m): first to the approach's
+            # start plus the offset, then straight in; the reach's time split by length.
+            self._via = (np.zeros(3) if self.plan is None
+                         else np.array(self.plan.reach_via_m, dtype=float))
+            first = goal + self._via
+            if self._via.any():
+                d1 = float(np.linalg.norm(first - start_pos))
+                d2 = float(np.linalg.norm(self._via))
+                self._second_leg_s = max(0.2, reach_s * d2 / (d1 + d2))
+                reach_s = max(0.2, reach_s - self._second_leg_s)
+            self.move = _HandMove(start_pos, start_quat, first, self.palm_quat, reach_s)
 
     def _reach_phase(self, step: StepInput, base: FloatArray, yaw: float) -> None:
         assert self.move is not None
         t = step.t_s + step.dt_s - self.phase_t0
-        goal = self._pre_contact_goal(self.touch + self.touch_vel * step.dt_s)
+        goal = self._pre_contact_goal(self.touch + self.touch_vel * step.dt_s) + self._via
         pos, vel, quat = self.move.at(t, goal, self.touch_vel)
-        self._command_hand(step, base, yaw, HandCommand(pos, vel, quat, feedback=1.0))
+        # The wrist turns the hand as planned on the way (its own weld is too soft to: a
+        # relaxed hand lags the plan by tens of degrees, and its edge meets what is near).
+        self._command_hand(step, base, yaw, HandCommand(pos, vel, quat, feedback=1.0,
+                                                        hold_orientation=True))
         if self.move.done(t):
+            if self._via.any():  # the detour's end: straight in to the approach's start
+                self._enter("reach", step)
+                self.move = _HandMove(goal, self.palm_quat, goal - self._via, self.palm_quat,
+                                      self._second_leg_s)
+                self._via = np.zeros(3)
+                return
             self._enter("contact", step)
             self._start_contact(step)
 
@@ -1182,15 +1231,26 @@ class _ContactRuntime(BehaviourRuntime):
             self.integral_n += FORCE_INTEGRAL_GAIN_1_S * (force_now_n - f_meas) * dt
             limit = 0.5 * peak_n
             self.integral_n = min(max(self.integral_n, -limit), limit)
-        # The correction fades with the planned force (no push left after the ramp down).
-        weight = min(1.0, 4.0 * force_next_n / peak_n)
-        force = max(force_next_n + self.integral_n * weight, 0.0)
-        # Across the push the palm's plan moves with the surface from where the palm
-        # touched (no sliding toward the aim point, which would load the contact with
-        # friction), drifting back toward the aim point slowly.
         hand_pos, _ = self._hand_state(step)
         # The surface under the palm (the robot's material point there) carries the hand.
         surface_vel = self.ctx.robot.velocity_at(step.data, self.target, hand_pos)
+        # The hand's own inertia: to stay on a surface that accelerates along the push the
+        # weld pulls with m a more (else the contact force drops by it: 1 to 2 N on an arm
+        # that yields and swings back at about 1 Hz). The acceleration from the surface's
+        # velocity, filtered over SURFACE_ACCEL_FILTER_S.
+        if self._surface_vel_prev is not None:
+            raw = (surface_vel - self._surface_vel_prev) / dt
+            blend = dt / (SURFACE_ACCEL_FILTER_S + dt)
+            self._surface_acc += blend * (raw - self._surface_acc)
+        self._surface_vel_prev = surface_vel
+        inertia_n = self.ctx.handles.welds[self.hand_seg].mass_kg * float(
+            np.dot(self._surface_acc, self.dir))
+        # The correction fades with the planned force (no push left after the ramp down).
+        weight = min(1.0, 4.0 * force_next_n / peak_n)
+        force = max(force_next_n + (self.integral_n + inertia_n) * weight, 0.0)
+        # Across the push the palm's plan moves with the surface from where the palm
+        # touched (no sliding toward the aim point, which would load the contact with
+        # friction), drifting back toward the aim point slowly.
         if self.press_goal is None:
             self.press_goal = hand_pos
         self.press_goal = (
@@ -1216,15 +1276,12 @@ class _SoftPushRuntime(_ContactRuntime):
 
     REACH_FRACTION = PUSH_REACH_FRACTION
 
-    def _direction(self, step: StepInput) -> FloatArray:
-        assert isinstance(self.spec, SoftPush)
-        return np.array(self.spec.direction, dtype=float)
-
     def _touch(self, data: mujoco.MjData) -> FloatArray:
-        return self.ctx.robot.touch_point(data, "tool", self.dir, self.palm_depth)
+        return self._planned_touch(data)
 
     def _pre_contact_goal(self, touch: FloatArray) -> FloatArray:
-        return touch - self.dir * PUSH_STANDOFF_M
+        assert self.plan is not None
+        return touch - self.dir * self.plan.approach_m
 
     def _push_force(self, t_push_s: float) -> float:
         """Planned push force ``t_push_s`` after the touch (N): the raised-cosine plateau,
@@ -1273,31 +1330,8 @@ class _HitRuntime(_ContactRuntime):
 
     REACH_FRACTION = HIT_REACH_FRACTION
 
-    def _direction(self, step: StepInput) -> FloatArray:
-        assert isinstance(self.spec, Hit)
-        self.ctx.robot.validate_target(self.spec.target)
-        if self.spec.direction is not None:
-            return np.array(self.spec.direction, dtype=float)
-        aim = self.ctx.robot.aim_point(step.data, self.spec.target)
-        base, _ = self.ctx.handles.base_pose(step.data)
-        toward = horizontal(aim - base)
-        return toward if toward is not None else np.array([1.0, 0.0, 0.0])
-
     def _touch(self, data: mujoco.MjData) -> FloatArray:
-        assert isinstance(self.spec, Hit)
-        return self.ctx.robot.touch_point(data, self.spec.target, self.dir, self.palm_depth)
-
-    def _fingers_hint(self, step: StepInput) -> FloatArray | None:
-        """Across a link (fingers perpendicular to its long axis): the hand's narrow side
-        along the link keeps it off the neighbouring links."""
-        assert isinstance(self.spec, Hit)
-        if self.spec.target == "tool":
-            return None
-        axis = self.ctx.robot.main_axis(step.data, self.spec.target)
-        if axis is None:
-            return None
-        hint = pin.skew(self.dir) @ axis
-        return hint if np.linalg.norm(hint) > 0.3 else None
+        return self._planned_touch(data)
 
     def _pre_contact_goal(self, touch: FloatArray) -> FloatArray:
         assert isinstance(self.spec, Hit)
@@ -1376,7 +1410,15 @@ class _HitRuntime(_ContactRuntime):
 
 
 class _BlockRuntime(_ContactRuntime):
-    """Block: hold the hand at a point of the robot's path, bracing, then withdraw."""
+    """Block: hold the hand at a point of the robot's path, bracing, then withdraw.
+
+    The brace is a position hold whose force is capped: the weld pulls with
+    ``F = K e + I`` (``e`` the hand's offset from the point, ``K`` the arm's own stiffness,
+    ``I`` the integral of :attr:`BRACE_GAIN_1_S` ``K e``), at most ``max_force_n`` in
+    magnitude (the integral held back at the cap): a robot that pushes harder than that moves
+    the hand, against ``max_force_n``; one that pushes less meets a hand that keeps its
+    place.
+    """
 
     REACH_FRACTION = PUSH_REACH_FRACTION
     BRACE_GAIN_1_S = 5.0
@@ -1399,21 +1441,30 @@ class _BlockRuntime(_ContactRuntime):
         return self.point
 
     def _start_contact(self, step: StepInput) -> None:
-        self.bias = np.zeros(3)
+        self.brace_integral_n = np.zeros(3)
 
     def _contact_phase(self, step: StepInput, base: FloatArray, yaw: float) -> None:
         assert isinstance(self.spec, Block)
         hand_pos, _ = self._hand_state(step)
-        weld = self.ctx.handles.welds[self.hand_seg]
-        self.bias += self.BRACE_GAIN_1_S * (self.point - hand_pos) * step.dt_s
-        cap = self.spec.max_force_n / weld.stiffness_n_per_m
-        norm = float(np.linalg.norm(self.bias))
-        if norm > cap:
-            self.bias *= cap / norm
+        stiffness = self.ctx.handles.welds[self.hand_seg].stiffness_n_per_m
+        offset = self.point - hand_pos
+        self.brace_integral_n += self.BRACE_GAIN_1_S * stiffness * offset * step.dt_s
+        force = stiffness * offset + self.brace_integral_n
+        norm = float(np.linalg.norm(force))
+        if norm > self.spec.max_force_n:
+            force *= self.spec.max_force_n / norm
+            self.brace_integral_n = force - stiffness * offset  # held back at the cap
+        # The weld's damping acts relative to a still point, or to the robot's surface under
+        # the hand in contact.
+        surface_vel = np.zeros(3)
         if step.contact.active:
             self.contact_made = True
+            surface_vel = self.ctx.robot.velocity_at(step.data, self.target, hand_pos)
+        # The arm follows the hand where the robot has put it (its weld pulls with the brace
+        # force only).
         command = HandCommand(
-            self.point + self.bias, np.zeros(3), self.palm_quat, hold_orientation=True
+            hand_pos, surface_vel, self.palm_quat, force_vec_n=force,
+            surface_vel_m_s=surface_vel, hold_orientation=True,
         )
         self._command_hand(step, base, yaw, command)
         if step.t_s + step.dt_s - self.phase_t0 >= self.spec.duration_s - _EPS:
@@ -1430,8 +1481,16 @@ _RUNTIMES: dict[type, type[BehaviourRuntime]] = {
 }
 
 
-def make_runtime(spec: Behaviour, ctx: HumanContext, step: StepInput) -> BehaviourRuntime:
-    """Start carrying out ``spec`` now (``step.t_s``) for the person of ``ctx``."""
+def make_runtime(
+    spec: Behaviour, ctx: HumanContext, step: StepInput, plan: ContactPlan | None = None
+) -> BehaviourRuntime:
+    """Start carrying out ``spec`` now (``step.t_s``) for the person of ``ctx``.
+
+    Args:
+        plan: the contact's plan (``SoftPush``, ``Hit``: required, from
+            :class:`~phri_envs.humans.feasibility.ContactPlanner` and
+            :func:`contact_request`); ignored by the other behaviours.
+    """
     try:
         runtime_type = _RUNTIMES[type(spec)]
     except KeyError:
@@ -1439,4 +1498,8 @@ def make_runtime(spec: Behaviour, ctx: HumanContext, step: StepInput) -> Behavio
             f"events: unknown behaviour {spec!r}; valid choices: "
             f"{[t.__name__ for t in BEHAVIOUR_TYPES]}"
         ) from None
+    if issubclass(runtime_type, _ContactRuntime):
+        if plan is None and contact_request(spec) is not None:
+            raise ValueError(f"plan: {type(spec).__name__} needs its contact plan")
+        return runtime_type(spec, ctx, step, plan)
     return runtime_type(spec, ctx, step)

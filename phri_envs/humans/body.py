@@ -204,6 +204,9 @@ class HandCommand:
             pull with this force (N) along it, damping compensated; ``pos_m`` and ``vel_m_s``
             then only hold the motion across that direction.
         force_dir: unit direction of ``force_n`` (world).
+        force_vec_n: if set (and ``force_n`` is None), the weld pulls with this force vector
+            (world, N) in every direction, damping compensated: ``pos_m`` and ``vel_m_s``
+            are then not tracked at all (a brace: the caller closes the position loop).
         surface_vel_m_s: velocity of what the hand presses on (world, m/s): the weld's
             damping is compensated for this velocity, so the hand follows a moving robot
             with the commanded force while its own motion relative to the surface stays
@@ -219,6 +222,7 @@ class HandCommand:
     feedback: float = 0.0
     force_n: float | None = None
     force_dir: FloatArray | None = None
+    force_vec_n: FloatArray | None = None
     surface_vel_m_s: FloatArray | None = None
     hold_orientation: bool = False
 
@@ -1098,7 +1102,8 @@ class HumanDriver:
             side = self._hand_side[seg]
             if side is not None:
                 command = hands.get(side)
-                if command is not None and command.force_n is not None:
+                if command is not None and (command.force_n is not None
+                                            or command.force_vec_n is not None):
                     u = self._force_target(seg, x_all[i], v_all[i], u, command, dt)
             data.mocap_pos[mocap[seg]] = u
             quat = goal.quat
@@ -1298,12 +1303,18 @@ class HumanDriver:
         Along the direction, ``u = x + w dt/2 + (F + B w) / K`` with ``w`` the pressed
         surface's velocity: the weld's pull ``K (u - x) - B v`` equals ``F`` at mid-step when
         the hand moves with the surface, and the hand's motion relative to it stays damped
-        by ``B``; across the direction, the motion target ``u_motion``.
+        by ``B``; across the direction, the motion target ``u_motion``. With
+        ``force_vec_n`` instead, the same in every direction (no motion target).
         """
-        assert command.force_dir is not None and command.force_n is not None
         weld = self.handles.welds[seg]
-        n = command.force_dir
         w = v if command.surface_vel_m_s is None else command.surface_vel_m_s
+        if command.force_n is None:
+            assert command.force_vec_n is not None
+            return (x + 0.5 * dt_s * w
+                    + (command.force_vec_n + weld.damping_n_s_per_m * w)
+                    / weld.stiffness_n_per_m)
+        assert command.force_dir is not None
+        n = command.force_dir
         v_n = float(np.dot(w, n))
         along = (
             float(np.dot(x, n))

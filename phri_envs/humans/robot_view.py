@@ -38,6 +38,7 @@ class ContactReading:
         force_on_robot_n: the summed force the person applies to the robot (world, N).
         hand_active: whether each hand (by side) touches the robot.
         bodies: names of the robot bodies touched.
+        human_geoms: the person's geoms that touch the robot.
     """
 
     active: bool = False
@@ -46,6 +47,7 @@ class ContactReading:
         default_factory=lambda: {"left": False, "right": False}, hash=False
     )
     bodies: frozenset[str] = frozenset()
+    human_geoms: frozenset[int] = frozenset()
 
 
 class RobotView:
@@ -93,6 +95,11 @@ class RobotView:
             tool = _body_id(self.model, "tool")
             return tool if tool >= 0 else _body_id(self.model, f"link{self.n_links}")
         return _body_id(self.model, target)
+
+    def target_body(self, target: str) -> int:
+        """Body id of a target (the tool, or the last link of a robot without one)."""
+        self.validate_target(target)
+        return self._target_body(target)
 
     def validate_target(self, target: str) -> None:
         """Raise ValueError unless ``target`` names a part of this robot."""
@@ -250,6 +257,7 @@ class RobotView:
         total = np.zeros(3)
         hands = {side: False for side in hand_geoms}
         bodies: set[str] = set()
+        geoms: set[int] = set()
         frames = data.contact.frame
         for i in idx:
             mujoco.mj_contactForce(self.model, data, int(i), self._wrench)
@@ -261,12 +269,14 @@ class RobotView:
             else:  # the person is geom2: the robot gets the reaction
                 total -= f_on_geom2
                 human_geom, robot_geom = int(g2[i]), int(g1[i])
+            geoms.add(human_geom)
             for side, g in hand_geoms.items():
                 if human_geom == g:
                     hands[side] = True
             bodies.add(self.model.body(int(self.model.geom_bodyid[robot_geom])).name)
         return ContactReading(
-            active=True, force_on_robot_n=total, hand_active=hands, bodies=frozenset(bodies)
+            active=True, force_on_robot_n=total, hand_active=hands, bodies=frozenset(bodies),
+            human_geoms=frozenset(geoms),
         )
 
 

@@ -16,6 +16,7 @@ next one of that person, and the labels report the real times.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 from collections.abc import Iterable
@@ -27,14 +28,26 @@ from numpy.typing import NDArray
 
 from phri_envs.humans.behaviours import (
     BEHAVIOUR_TYPES,
+    PUSH_REACH_FRACTION,
     Behaviour,
     BehaviourRuntime,
+    Block,
+    Hit,
     HumanContext,
     SoftPush,
     StepInput,
+    contact_request,
     make_runtime,
 )
 from phri_envs.humans.body import HumanDriver, HumanHandles
+from phri_envs.humans.feasibility import (
+    PALM_PRESS_FORCE_MAX_N,
+    ContactPlan,
+    ContactPlanner,
+    InfeasibleError,
+    feasible_directions,
+    feasible_targets,
+)
 from phri_envs.humans.robot_view import ContactReading, RobotView
 from phri_envs.metrics.detection_scoring import END_EFFECTOR_BODIES
 
@@ -81,6 +94,14 @@ class EventLabel:
         direction: the contact direction the person used (world unit vector: the push,
             strike or block direction), once the event has started; None before and for
             events without contact.
+        missed_target: for a push or a hit, whether the event's first contact with the
+            robot missed what it aimed at (a hit: the first contact's robot bodies are not
+            exactly the target body; a push: it was not the pushing hand on the tool alone),
+            or the event ended without touching the robot; None until the first contact
+            (or the end), and for events without a target (approach, idle, retreat, block).
+        plan_note: how the request was served where it left a choice (a strike without a
+            direction: from which heading; a re-plan that failed: the reset's plan kept),
+            ``feasibility.ContactPlan.note``; "" when as asked.
     """
 
     index: int
@@ -98,6 +119,8 @@ class EventLabel:
     finished: bool = False
     hold_s: float = 0.0
     direction: tuple[float, float, float] | None = None
+    missed_target: bool | None = None
+    plan_note: str = ""
 
 
 @dataclass(frozen=True)
@@ -174,6 +197,12 @@ class _Record:
     bodies: set[str] = field(default_factory=set)
     first_bodies: frozenset[str] = frozenset()
     direction: tuple[float, float, float] | None = None
+    # The person's first contact with the robot during the event, whatever touched: its
+    # robot bodies and whether only the event's hand made it (None: no contact yet).
+    first_contact_bodies: frozenset[str] | None = None
+    first_contact_by_hand: bool = False
+    plan: ContactPlan | None = None
+    plan_note: str = ""
 
 
 @dataclass
@@ -189,6 +218,7 @@ class _Person:
     hand_ee_bodies_since: dict[str, set[str]] = field(
         default_factory=lambda: {"left": set(), "right": set()}
     )
+    geoms_since: set[int] = field(default_factory=set)
 
 
 class ScenarioRunner:
@@ -228,7 +258,11 @@ class ScenarioRunner:
                 accepted for the lifecycle's sake and not drawn from.
 
         Raises:
-            ValueError: an event names a person or a robot part the model does not have.
+            ValueError: an event names a person or a robot part the model does not have,
+                or asks what the person cannot do here (``feasibility``: a target out of
+                reach or behind another body, a push direction no surface of the tool
+                faces, a block point out of reach), naming the event, the argument and
+                what is possible.
         """
         del np_random
         self._model = model
@@ -265,9 +299,84 @@ class ScenarioRunner:
             )
             self._people[k] = _Person(handles, ctx, queue)
         mujoco.mj_forward(model, data)
+        self._planner = ContactPlanner(model, self._robot)
+        for person in self._people.values():
+            person.ctx.planner = self._planner
+        for record in self._records:
+            record.plan = self._validate(record, data)
         self._is_robot = self._robot.is_robot_geom
         self._dt_s = None
         self._t_s = 0.0
+
+    def _validate(self, record: _Record, data: mujoco.MjData) -> ContactPlan | None:
+        """The plan of an event's contact on the robot as it stands, or a ValueError saying
+        why the person cannot do it and what they can (``feasibility``)."""
+        event = record.event
+        person = self._people[event.human]
+        planner = self._planner
+        where = f"events[{record.index}] ({type(event).__name__}, human {event.human})"
+        if isinstance(event, Block):
+            point = (np.array(event.point_m) if event.point_m is not None
+                     else self._robot.aim_point(data, "tool"))
+            try:
+                planner.plan_point(data, person.handles, event.hand, point, PUSH_REACH_FRACTION)
+            except InfeasibleError as error:
+                raise ValueError(
+                    f"point_m: {where}: the hand cannot be put at {np.round(point, 3).tolist()}"
+                    f" m: {error}; a point within the arm's reach "
+                    f"({person.handles.arms[event.hand].reach_m:.2f} m) of a stance at least "
+                    "0.45 m from the robot's base axis is possible") from None
+            return None
+        request = contact_request(event)
+        if request is None:
+            return None
+        if request.kind == "push" and request.force_n > PALM_PRESS_FORCE_MAX_N:
+            name = "force_n" if isinstance(event, SoftPush) else "hold_force_n"
+            raise ValueError(
+                f"{name}: {where}: {request.force_n:g} N is more than a palm presses a handle "
+                f"with in this model (it cannot grip); at most {PALM_PRESS_FORCE_MAX_N:g} N "
+                "(feasibility.PALM_PRESS_FORCE_MAX_N)")
+        try:
+            return planner.plan(data, person.handles, request)
+        except InfeasibleError as error:
+            reason = str(error)
+        if isinstance(event, SoftPush):
+            options = feasible_directions(planner, data, person.handles, request)
+            raise ValueError(
+                f"direction: {where}: a push along {np.round(event.direction, 3).tolist()} "
+                f"on the tool is not possible from any stance: {reason}; feasible push "
+                f"directions here (a 45-deg grid, world): {options or 'none'}") from None
+        assert isinstance(event, Hit)
+        targets = feasible_targets(planner, data, person.handles, request)
+        if event.direction is not None:
+            options = feasible_directions(planner, data, person.handles, request)
+            raise ValueError(
+                f"direction: {where}: {'a hold on' if event.hold_s > 0 else 'a strike at'} "
+                f"{event.target!r} along {np.round(event.direction, 3).tolist()} is not "
+                f"possible: {reason}; feasible directions for {event.target!r} here (a 45-deg"
+                f" grid, world): {options or 'none'}; targets this direction reaches: "
+                f"{targets or 'none'}") from None
+        raise ValueError(
+            f"target: {where}: {event.target!r} cannot be "
+            f"{'held' if event.hold_s > 0 else 'struck'} horizontally from any stance: "
+            f"{reason}; targets this person can {'hold' if event.hold_s > 0 else 'strike'}: "
+            f"{targets or 'none'}") from None
+
+    def _plan_now(self, record: _Record, person: _Person, data: mujoco.MjData
+                  ) -> ContactPlan | None:
+        """Re-plan an event's contact as it starts, on the robot and the person as they are
+        now; the reset's plan if that fails (the note says so)."""
+        request = contact_request(record.event)
+        if request is None:
+            return None
+        try:
+            return self._planner.plan(data, person.handles, request)
+        except InfeasibleError as error:
+            plan = record.plan
+            assert plan is not None
+            return dataclasses.replace(plan, note=(
+                f"not possible from where the robot is when it starts ({error}): the plan "
+                "of the reset was kept"))
 
     def before_step(
         self, model: mujoco.MjModel, data: mujoco.MjData, t_s: float, dt_s: float
@@ -298,6 +407,7 @@ class ScenarioRunner:
             person.touched = {side: False for side in person.touched}
             person.touched_any = False
             person.bodies_since = set()
+            person.geoms_since = set()
             person.hand_ee_bodies_since = {side: set() for side in person.hand_ee_bodies_since}
 
     def after_substep(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
@@ -316,6 +426,7 @@ class ScenarioRunner:
             for i in np.flatnonzero(mask):
                 person = self._people[int(self._human_of_geom[a[i]])]
                 person.touched_any = True
+                person.geoms_since.add(int(a[i]))
                 body = model.body(int(model.geom_bodyid[b[i]])).name
                 person.bodies_since.add(body)
                 for side, g in person.handles.hand_geom.items():
@@ -393,7 +504,10 @@ class ScenarioRunner:
             nominal = record.event.nominal_end_s - record.event.t_start_s
             record.t_start_s = t
             record.t_end_s = t + nominal
-            person.current = make_runtime(record.event, person.ctx, step)
+            plan = self._plan_now(record, person, step.data)
+            if plan is not None:
+                record.plan_note = plan.note
+            person.current = make_runtime(record.event, person.ctx, step, plan)
             person.current_record = record
             direction = getattr(person.current, "dir", None)
             if direction is not None and record.event.nominal_contact_s is not None:
@@ -423,6 +537,12 @@ class ScenarioRunner:
         record = person.current_record
         if record is None:
             return
+        if record.first_contact_bodies is None and (reading.active or person.touched_any):
+            record.first_contact_bodies = frozenset(reading.bodies | person.bodies_since)
+            hand = getattr(record.event, "hand", None)
+            geoms = reading.human_geoms | person.geoms_since
+            record.first_contact_by_hand = (
+                hand is not None and geoms <= {person.handles.hand_geom[hand]})
         bodies: set[str] | frozenset[str]
         if isinstance(record.event, SoftPush):
             side = record.event.hand
@@ -461,7 +581,32 @@ class ScenarioRunner:
             finished=r.finished,
             hold_s=float(getattr(e, "hold_s", 0.0)),
             direction=r.direction,
+            missed_target=self._missed_target(r),
+            plan_note=r.plan_note,
         )
+
+    @staticmethod
+    def _missed_target(r: _Record) -> bool | None:
+        """:attr:`EventLabel.missed_target` of a record."""
+        e = r.event
+        if not isinstance(e, (SoftPush, Hit)):
+            return None
+        if r.first_contact_bodies is None:
+            return True if r.finished else None
+        if isinstance(e, SoftPush):
+            return not (r.first_contact_by_hand and r.first_contact_bodies == {"tool"})
+        return r.first_contact_bodies != {e.target}
+
+    def behaviour_summary(self) -> dict[str, int]:
+        """Counts over the events so far, for ``episode_metrics``: ``behaviours_missed_target``
+        (pushes and hits whose first contact missed their target, or that ended without
+        one: :attr:`EventLabel.missed_target`), ``behaviours_without_contact`` (pushes, hits
+        and blocks that ended without touching the robot)."""
+        missed = sum(1 for r in self._records if self._missed_target(r))
+        untouched = sum(1 for r in self._records
+                        if isinstance(r.event, (SoftPush, Hit, Block)) and r.finished
+                        and r.first_contact_bodies is None)
+        return {"behaviours_missed_target": missed, "behaviours_without_contact": untouched}
 
     @staticmethod
     def _contact_window(r: _Record) -> tuple[float, float]:

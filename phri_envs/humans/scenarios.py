@@ -63,6 +63,12 @@ person's side without grazing a neighbouring link first (checked on the still ro
 home pose)."""
 
 
+RANDOM_PUSH_TILT_MAX_DEG: dict[str, float] = {"kr5": 15.0, "lwr4": 0.0}
+"""Largest tilt of the random family's soft pushes out of the horizontal, per robot (deg):
+the KR5's T handle takes a palm from above and below too; the LWR4's short tool, under its
+wider flange disc, only from the side (``humans.feasibility`` refuses the rest)."""
+
+
 def _check_robot(robot: str, name: str, allowed: tuple[str, ...] = ROBOTS) -> None:
     if robot not in allowed:
         raise ValueError(f"robot: scenario {name!r} is for {list(allowed)}, got {robot!r}")
@@ -185,7 +191,8 @@ def random_scenario(
     :data:`RANDOM_KINDS`, separated by gaps of 0.5 to 3 s:
 
     - soft push (human 0 only; human 1 hits instead): force 8-30 N for 2-6 s, direction
-      toward the robot turned by up to 40 deg about the vertical and tilted by up to 15 deg;
+      toward the robot turned by up to 40 deg about the vertical and tilted by up to
+      :data:`RANDOM_PUSH_TILT_MAX_DEG` (15 deg on the KR5, horizontal on the LWR4);
     - hit: a target of :data:`RANDOM_TARGETS`, 0.3-1.8 m/s, along the default direction;
     - clamp: a hit at 0.3-1.0 m/s pressed for 1-4 s with 10-40 N;
     - approach: 0.5-1.5 m/s to 0.2-0.6 m, then a retreat;
@@ -223,7 +230,8 @@ def _random_event(
 ) -> list[Behaviour]:
     if kind == "soft_push":
         yaw = np.deg2rad(rng.uniform(-40.0, 40.0))
-        tilt = np.deg2rad(rng.uniform(-15.0, 15.0))
+        tilt_max = RANDOM_PUSH_TILT_MAX_DEG[robot]
+        tilt = np.deg2rad(rng.uniform(-tilt_max, tilt_max))
         direction = (-np.cos(yaw) * np.cos(tilt), np.sin(yaw) * np.cos(tilt), np.sin(tilt))
         return [
             SoftPush(

@@ -240,6 +240,7 @@ class SafetyMetrics:
             for key in iso_ts15066.REGION_KEYS
         }
         self.detection: dict[str, Any] | None = None
+        self.behaviours: Callable[[], dict[str, int]] | None = None
         self._reset_state()
 
     # -- lifecycle ----------------------------------------------------------------------
@@ -271,11 +272,20 @@ class SafetyMetrics:
         model: mujoco.MjModel,
         data: mujoco.MjData,
         intent_of: IntentOf | None = None,
+        behaviours: Callable[[], dict[str, int]] | None = None,
     ) -> None:
-        """Start an episode at the current state (after the env's own reset)."""
+        """Start an episode at the current state (after the env's own reset).
+
+        Args:
+            intent_of: replaces the ground-truth intent (kept if None).
+            behaviours: the scripted behaviours' counts for ``episode_metrics``
+                (``ScenarioRunner.behaviour_summary``); None: no scripted behaviours, the
+                counts are 0.
+        """
         del model
         if intent_of is not None:
             self.intent_of = intent_of
+        self.behaviours = behaviours
         self._reset_state()
         self._t0_s = float(data.time)
         self._t_s = self._t0_s
@@ -539,7 +549,9 @@ class SafetyMetrics:
         ``iso_violation_steps``, ``iso_violation_events`` (events whose force ever
         exceeded their limit), ``impacts_over_force_limit``, ``impacts_over_energy_limit``,
         ``min_human_distance_m``, ``contact_time_s``, ``total_cost``, ``cost_by_term``,
-        ``events`` (one dict per contact event) and ``detection`` (None until set).
+        ``events`` (one dict per contact event), ``detection`` (None until set),
+        ``behaviours_missed_target`` and ``behaviours_without_contact`` (the scripted
+        behaviours' counts, ``ScenarioRunner.behaviour_summary``; 0 without a scenario).
         """
         records = list(self._records.values())
         impacts = [r.impact for r in records if r.impact is not None]
@@ -593,4 +605,7 @@ class SafetyMetrics:
             "cost_by_term": {t: float(self._totals[f"cost_{t}"]) for t in COST_TERMS},
             "events": events,
             "detection": self.detection,
+            "behaviours_missed_target": 0,
+            "behaviours_without_contact": 0,
+            **(self.behaviours() if self.behaviours is not None else {}),
         }
