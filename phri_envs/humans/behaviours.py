@@ -934,17 +934,23 @@ class _ContactRuntime(BehaviourRuntime):
         self._surface_vel_prev: FloatArray | None = None
         self._surface_acc = np.zeros(3)
 
-    def _replan_at_reach(self, step: StepInput) -> None:
-        """Re-plan the aim point, the hand's turn and the approach for the robot as it is
-        when the reach starts (it may have moved during the walk), the direction kept; the
-        new plan is taken if its stance is where the person now stands
-        (:data:`REPLAN_STANCE_TOLERANCE_M`), else the walk's plan stays."""
+    def _contact_after_reach_s(self) -> float:
+        """Nominal time from the end of the reach to the contact (s)."""
+        return CLOSE_NOMINAL_S
+
+    def _replan(self, step: StepInput, horizon_s: float) -> None:
+        """Re-plan the aim point, the hand's turn and the approach for the robot as it will
+        be at the contact (``horizon_s`` ahead, its joints at their velocities now), the
+        direction kept: when the reach starts (the robot moved during the walk) and, for a
+        strike, when the strike starts. The new plan is taken if its stance is where the
+        person stands (:data:`REPLAN_STANCE_TOLERANCE_M`), else the last plan stays."""
         request = contact_request(self.spec)
         if self.plan is None or request is None or self.ctx.planner is None:
             return
         request = dataclasses.replace(request, direction=tuple(self.dir))
         try:
-            plan = self.ctx.planner.plan(step.data, self.ctx.handles, request)
+            plan = self.ctx.planner.plan(step.data, self.ctx.handles, request,
+                                         horizon_s=horizon_s)
         except InfeasibleError:
             return
         base, _ = self.ctx.handles.base_pose(step.data)
@@ -1073,7 +1079,7 @@ class _ContactRuntime(BehaviourRuntime):
         )
         if t >= self.walk_in.duration_s - _EPS:
             self._enter("reach", step)
-            self._replan_at_reach(step)
+            self._replan(step, float(self.spec.reach_s) + self._contact_after_reach_s())  # type: ignore[union-attr]
             start_pos, start_quat = self.ctx.driver.rest_hand_pose(
                 self.side, pos, yaw, self.ctx.driver.posture
             )
@@ -1341,8 +1347,13 @@ class _HitRuntime(_ContactRuntime):
         toward = max(0.0, -float(np.dot(self.touch_vel, self.dir)))
         return touch - self.dir * (ramp_m + STRIKE_CRUISE_M + toward * ramp)
 
+    def _contact_after_reach_s(self) -> float:
+        assert isinstance(self.spec, Hit)
+        return self.spec.ramp_s + STRIKE_CRUISE_M / self.spec.speed_m_s
+
     def _start_contact(self, step: StepInput) -> None:
         self.sub = "strike"
+        self._replan(step, self._contact_after_reach_s())
         pos, vel = self.ctx.driver.last_goal(self.hand_seg)
         self.x0_along = float(np.dot(pos, self.dir))
         self.v0_along = float(np.dot(vel, self.dir))

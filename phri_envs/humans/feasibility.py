@@ -118,6 +118,11 @@ hand weld's rotational stiffness on the hand's softest axis (about 0.2 N m/rad,
 (``body.WeldTracker.orientation_target``); a press farther off the palm's centre than this
 over the force rolls the hand off (a palm on the round end of a bar at 40 N)."""
 
+STRIKE_CLEARANCE_M = 0.03
+"""Clearance of a striking hand at the contact from the robot's other bodies (m): the margin
+for the robot's motion between the last plan and the impact (the strike re-plans on the
+robot extrapolated to the contact, a few hundred milliseconds ahead)."""
+
 CONTACT_CLEARANCE_M = 0.005
 """Clearance of the hand at the contact from the robot geoms it must not touch (m): the palm
 is held in place across the push there."""
@@ -320,14 +325,22 @@ class ContactPlanner:
         self._geom_rot = {
             int(g): pin_quat(model.geom_quat[g]).matrix() for g in np.flatnonzero(collides)
         }
+        # The robot's hinge and slide joints (their positions are extrapolated).
+        joints = [j for j in range(model.njnt)
+                  if int(model.jnt_bodyid[j]) in set(int(b) for b in robot.body_ids)
+                  and int(model.jnt_type[j]) in (int(mujoco.mjtJoint.mjJNT_HINGE),
+                                                 int(mujoco.mjtJoint.mjJNT_SLIDE))]
+        self._robot_qpos = np.array([model.jnt_qposadr[j] for j in joints], dtype=int)
+        self._robot_dof = np.array([model.jnt_dofadr[j] for j in joints], dtype=int)
 
     # -- the plan ------------------------------------------------------------------------
 
     def plan(
         self, data: mujoco.MjData, handles: HumanHandles, request: ContactRequest,
-        max_candidates: int | None = None,
+        max_candidates: int | None = None, horizon_s: float = 0.0,
     ) -> ContactPlan:
-        """The plan of ``request`` for the robot as it is in ``data``.
+        """The plan of ``request`` for the robot as it is in ``data``, or as it will be
+        ``horizon_s`` later if its joints keep their velocities (the robot at the contact).
 
         Candidates are tried in order of preference (the request's heading or the person's
         bearing, the default aim point, the default hand turn first) and the first that
@@ -335,14 +348,15 @@ class ContactPlanner:
 
         Args:
             max_candidates: stop after this many (None: all of them).
+            horizon_s: how far ahead the robot's pose is extrapolated (s; 0: as it is).
 
         Raises:
             InfeasibleError: no stance, aim point or hand turn satisfies the module's rules; the
                 message says which rule failed for the closest candidate.
         """
-        self._load_robot(data)
+        state = self._load_robot(data, horizon_s)
         best: _Candidate | None = None
-        for n, candidate in enumerate(self._candidates(data, handles, request)):
+        for n, candidate in enumerate(self._candidates(state, handles, request)):
             if candidate.plan is not None:
                 return candidate.plan
             if best is None or candidate.score < best.score:
@@ -353,11 +367,11 @@ class ContactPlanner:
 
     def feasible(
         self, data: mujoco.MjData, handles: HumanHandles, request: ContactRequest,
-        max_candidates: int | None = None,
+        max_candidates: int | None = None, horizon_s: float = 0.0,
     ) -> bool:
         """Whether :meth:`plan` finds a plan (among the first ``max_candidates``)."""
         try:
-            self.plan(data, handles, request, max_candidates)
+            self.plan(data, handles, request, max_candidates, horizon_s)
         except InfeasibleError:
             return False
         return True
@@ -377,7 +391,7 @@ class ContactPlanner:
             InfeasibleError: the point is out of the arm's reach from every stance, or the
                 person's body would meet the robot there.
         """
-        self._load_robot(data)
+        data = self._load_robot(data, 0.0)
         base, base_yaw = handles.base_pose(data)
         point = np.asarray(point_m, dtype=np.float64)
         bearing = horizontal(point - base)
@@ -564,11 +578,17 @@ class ContactPlanner:
         for g in all_robot:
             if g == touched:
                 continue
-            dist, _, _ = self._nearest(hand_geom, [g], CONTACT_CLEARANCE_M + 0.05)
-            if dist >= CONTACT_CLEARANCE_M:
-                clearance = min(clearance, dist)
-            elif g in target_geoms and request.kind == "strike":
+            dist, _, _ = self._nearest(hand_geom, [g], STRIKE_CLEARANCE_M + 0.05)
+            if g in target_geoms and request.kind == "strike":
                 continue
+            needed = (STRIKE_CLEARANCE_M if request.kind == "strike" else CONTACT_CLEARANCE_M)
+            if dist >= needed:
+                clearance = min(clearance, dist)
+            elif request.kind == "strike":
+                return _Candidate(None, f"the hand passes within {dist * 1000:.0f} mm of "
+                                  f"{self._name(g)} at the contact (at least "
+                                  f"{STRIKE_CLEARANCE_M * 1000:.0f} mm for a strike)",
+                                  3.0 - dist + 0.01 * rank)
             else:
                 near.append(g)
         self._place(hand_geom, touch - _PROBE_BACK_M * direction, R_hand)
@@ -791,10 +811,18 @@ class ContactPlanner:
 
     # -- geometry -----------------------------------------------------------------------------
 
-    def _load_robot(self, data: mujoco.MjData) -> None:
-        ids = self.robot.geom_ids
-        self._scratch.geom_xpos[ids] = data.geom_xpos[ids]
-        self._scratch.geom_xmat[ids] = data.geom_xmat[ids]
+    def _load_robot(self, data: mujoco.MjData, horizon_s: float) -> mujoco.MjData:
+        """The scratch data holding the state of ``data`` (positions, mocap bodies), the
+        robot's joints advanced by ``horizon_s`` times their velocities, its kinematics
+        computed: what the plan is made on."""
+        scratch = self._scratch
+        scratch.qpos[:] = data.qpos
+        scratch.mocap_pos[:] = data.mocap_pos
+        scratch.mocap_quat[:] = data.mocap_quat
+        if horizon_s > 0.0:
+            scratch.qpos[self._robot_qpos] += horizon_s * data.qvel[self._robot_dof]
+        mujoco.mj_kinematics(self.model, scratch)
+        return scratch
 
     def _place(self, geom: int, pos: FloatArray, rotation: FloatArray) -> None:
         self._scratch.geom_xpos[geom] = pos

@@ -55,12 +55,13 @@ TOWARD_ROBOT_FROM_HUMAN0 = (-1.0, 0.0, 0.0)
 """Human 0 stands on the +x side facing -x: a push toward the robot's base."""
 
 RANDOM_TARGETS: dict[str, dict[int, tuple[str, ...]]] = {
-    "kr5": {0: ("tool", "link5", "link6"), 1: ("tool", "link2", "link3", "link4")},
+    "kr5": {0: ("tool", "link5"), 1: ("tool", "link2", "link3", "link4")},
     "lwr4": {0: ("tool", "link6"), 1: ("tool", "link4", "link5")},
 }
-"""Hit targets of the random family per robot and person: parts a palm reaches from that
-person's side without grazing a neighbouring link first (checked on the still robot at its
-home pose)."""
+"""Hit targets of the random family per robot and person: parts a palm strikes from that
+person's side with the clearance ``humans.feasibility`` asks of a strike (the KR5's small
+link 6, between the wrist and the sensor, has too little of it for a strike; it can be
+held)."""
 
 
 RANDOM_PUSH_TILT_MAX_DEG: dict[str, float] = {"kr5": 15.0, "lwr4": 0.0}
