@@ -31,7 +31,9 @@ What a person can do (the model, each rule with its source or its status as an e
   rest with a margin of two on the skin's coefficient 0.7: ``tan(angle) <= 0.35``), else the
   palm slides off and the force turns to the surface's normal. The check uses MuJoCo's own
   distance between the model's hand ellipsoid, turned as it will be, and the target's geoms.
-- **A clear way in.** Along the last part of the approach (a push's close-in, a strike's
+- **A clear way in.** The walk to the stance (straight, arms hanging) keeps
+  :data:`BODY_CLEARANCE_M` from the robot, and so do the person's trunk and legs at the
+  stance. Along the last part of the approach (a push's close-in, a strike's
   velocity ramp and cruise) the hand keeps :data:`HAND_CLEARANCE_M` from every robot geom
   other than the one it presses on (a push: two geoms would share the force) or other than
   the target body's (a strike); forearm and upper arm keep :data:`ARM_CLEARANCE_M` from the
@@ -131,7 +133,7 @@ PUSH_APPROACH_MIN_M = 0.02
 """Shortest close-in of a push (m): where the way in is clear only near the contact, the
 hand's reach ends this near the tool (instead of ``behaviours.PUSH_STANDOFF_M``)."""
 
-ARM_CLEARANCE_M = 0.025
+ARM_CLEARANCE_M = 0.04
 """Clearance of forearm and upper arm from the robot (m)."""
 
 BODY_CLEARANCE_M = 0.02
@@ -147,6 +149,9 @@ REACH_TOLERANCE_M = 1e-3
 REACH_DETOUR_M = (0.12, 0.25)
 """Detours of a reach tried when the straight one is blocked: first to a point this much
 farther back along the contact direction, or back toward the person, then in (m)."""
+
+WALK_STEP_M = 0.1
+"""Spacing of the base positions checked along a walk to a stance (m)."""
 
 REACH_STEP_M = 0.03
 """Spacing of the hand positions checked along a reach (m)."""
@@ -409,7 +414,8 @@ class ContactPlanner:
                     f"out of reach: the hand would be {reach:.2f} m from the shoulder at the "
                     f"closest stance (the arm reaches {arm:.2f} m)")
                 continue
-            blocked = self._body_blocked(handles, stance, stance_yaw)
+            blocked = (self._body_blocked(handles, stance, stance_yaw)
+                       or self._walk_blocked(handles, data, stance, stance_yaw))
             if blocked:
                 reason = reason or blocked
                 continue
@@ -614,7 +620,8 @@ class ContactPlanner:
                 f"{WRIST_PRESS_TORQUE_MAX_NM / max(off_centre_m, 1e-9):.0f} N"),
                 4.5 + request.force_n * off_centre_m)
         # The person's trunk and legs at the stance.
-        blocked = self._body_blocked(handles, stance, stance_yaw)
+        blocked = (self._body_blocked(handles, stance, stance_yaw)
+                   or self._walk_blocked(handles, data, stance, stance_yaw))
         if blocked:
             return _Candidate(None, blocked, 1.5 + 0.01 * rank)
         # The final approach along the direction, the arm at its start, and the reach from
@@ -648,6 +655,10 @@ class ContactPlanner:
                     legs.append((pre + detour, pre, quat, quat))
                 blocked_by = self._path_blocked(hand_geom, legs, target_geoms)
                 if blocked_by < 0:
+                    arm = self._reach_arm_blocked(handles, side, shoulder, stance_yaw, legs)
+                    if arm:
+                        failure = failure or (arm + " on the reach", 1.9 + 0.01 * rank)
+                        continue
                     approach_m, via_m = length, detour
                     clearance = min(clearance, approach_clear)
                     break
@@ -772,6 +783,20 @@ class ContactPlanner:
                         f"meets {self._name(geom)}")
         return ""
 
+    def _reach_arm_blocked(
+        self, handles: HumanHandles, side: str, shoulder: FloatArray, yaw: float,
+        legs: list[tuple[FloatArray, FloatArray, FloatArray, FloatArray]],
+    ) -> str:
+        """Why forearm or upper arm meet the robot half-way along each leg of a reach ("" if
+        they do not; the legs' ends are checked with the approach)."""
+        for a, b, qa, qb in legs:
+            q = pin_quat(qa).slerp(0.5, pin_quat(qb))
+            blocked = self._arm_blocked(handles, side, shoulder, yaw, 0.5 * (a + b),
+                                        np.array([q.w, q.x, q.y, q.z]))
+            if blocked:
+                return blocked
+        return ""
+
     def _path_blocked(
         self,
         hand_geom: int,
@@ -792,21 +817,48 @@ class ContactPlanner:
                     return geom
         return -1
 
-    def _body_blocked(self, handles: HumanHandles, stance: FloatArray, yaw: float) -> str:
-        """Why the person's trunk or legs at this stance meet the robot ("" if they do not)."""
+    def _body_blocked(self, handles: HumanHandles, stance: FloatArray, yaw: float,
+                      where: str = "at the stance", arms: bool = False) -> str:
+        """Why the person's trunk or legs (and with ``arms``, the arms hanging by the sides)
+        standing on this base pose meet the robot ("" if they keep
+        :data:`BODY_CLEARANCE_M`)."""
         all_robot = [int(g) for g in self.robot.geom_ids]
-        for seg in TRUNK_SEGMENTS:
-            p, q = handles.rest_segment_pose(seg, stance, yaw)
+        segments = [(seg, *handles.rest_segment_pose(seg, stance, yaw))
+                    for seg in TRUNK_SEGMENTS]
+        if arms:
+            for side in SIDES:
+                shoulder = handles.shoulder_for_base(side, stance, yaw)
+                hand = handles.posture_hand_pos(side, stance, yaw, 1.0)
+                pose = arm_pose(handles, side, shoulder, yaw, hand)
+                segments += [(seg, p, q) for seg, (p, q) in pose.items()]
+        for seg, p, q in segments:
             dist, geom = self._segment_clearance(handles, seg, p, q, all_robot)
             if dist < BODY_CLEARANCE_M:
-                return f"the person's {seg} meets {self._name(geom)} at the stance"
+                return f"the person's {seg.replace('_', ' ')} meets {self._name(geom)} {where}"
         R_base = pin_quat(yaw_quat(yaw)).matrix()
         for g in self._body_geoms(handles, handles.base_body):
             g = int(g)
             self._place(g, stance + R_base @ self.model.geom_pos[g], R_base @ self._geom_rot[g])
             dist, geom, _ = self._nearest(g, all_robot, BODY_CLEARANCE_M + 0.05)
             if dist < BODY_CLEARANCE_M:
-                return f"the person's legs meet {self._name(geom)} at the stance"
+                return f"the person's legs meet {self._name(geom)} {where}"
+        return ""
+
+    def _walk_blocked(self, handles: HumanHandles, data: mujoco.MjData, stance: FloatArray,
+                      yaw: float) -> str:
+        """Why the straight walk from where the person stands now to the stance (the
+        behaviour's walk, arms hanging) meets the robot ("" if it does not)."""
+        base, base_yaw = handles.base_pose(data)
+        length = float(np.linalg.norm(np.asarray(stance)[:2] - base[:2]))
+        n = max(1, math.ceil(length / WALK_STEP_M))
+        turn = (yaw - base_yaw + math.pi) % (2.0 * math.pi) - math.pi
+        for i in range(1, n):
+            f = i / n
+            blocked = self._body_blocked(handles, base + f * (np.asarray(stance) - base),
+                                         base_yaw + f * turn, "on the walk to the stance",
+                                         arms=True)
+            if blocked:
+                return blocked
         return ""
 
     # -- geometry -----------------------------------------------------------------------------
