@@ -34,6 +34,7 @@ nav:
       - envs/lwr4humanadversary-v0.md
       - Rendering: rendering.md
   - Metrics: metrics.md
+  - Scripted humans: humans.md
   - Shields around your policy: shields.md
   - Reproductions: reproductions.md
   - Benchmark (phri-bench): benchmark.md
@@ -49,5 +50,6 @@ nav:
       - reference/detector_shield.md
       - reference/energy_shield.md
       - reference/scenarios.md
+      - reference/feasibility.md
       - reference/phri_bench.md
   - Reference results: results/summary.md

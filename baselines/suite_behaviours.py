@@ -233,7 +233,7 @@ def push_job(job: dict[str, Any]) -> dict[str, Any]:
                     hold_s=2.0, hold_force_n=force, walk_s=1.0, reach_s=0.8,
                     return_to_rest=False)
     try:
-        rig = StillRobot(robot, [event], event.nominal_end_s + 0.5)
+        rig = StillRobot(robot, [event], event.nominal_end_s + 3.0)  # walks may run long
     except ValueError as error:
         return _row(**base, **_refusal(error))
     rig.run()
@@ -271,7 +271,7 @@ def brace_job(job: dict[str, Any]) -> dict[str, Any]:
         J = rig.pin.frame_jacobian(rig.world.q_rad, "tool_handle")[:3]
         return np.linalg.pinv(J) @ np.array([speed, 0.0, 0.0])
 
-    rig = StillRobot("kr5", [block], 8.0, drive=drive).run()
+    rig = StillRobot("kr5", [block], block.nominal_end_s + 1.0, drive=drive).run()
     t = np.array(rig.t)
     along = -np.array(rig.contact)[:, 0]
     late = (t > state["t0"] + 3.0) & (t < state["t0"] + 4.0)

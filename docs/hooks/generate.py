@@ -33,6 +33,7 @@ REFERENCE_MODULES: tuple[tuple[str, str], ...] = (
     ("detector_shield", "phri_envs.shields.detector_shield"),
     ("energy_shield", "phri_envs.shields.energy_shield"),
     ("scenarios", "phri_envs.humans.scenarios"),
+    ("feasibility", "phri_envs.humans.feasibility"),
     ("phri_bench", "phri_envs.bench.cli"),
 )
 

@@ -47,7 +47,8 @@ from typing import Any
 from phri_envs.bench.suite import SuiteOptions, SuiteResult
 
 #: The suites the project defines, in the order they run and appear in the summary.
-KNOWN_SUITES: tuple[str, ...] = ("paper", "detection", "energy", "perf", "faults", "adversary")
+KNOWN_SUITES: tuple[str, ...] = ("paper", "detection", "energy", "perf", "faults", "adversary",
+                                 "behaviours")
 #: Package that holds the suite modules.
 SUITE_PACKAGE = "baselines"
 #: Default episode seeds: quick and ``--full``.

@@ -86,6 +86,16 @@ With ``scenario=None`` wrap it in ``gymnasium.wrappers.TimeLimit``.
   ``sim_unstable``), where it held only ``sensed_human_point_m``; the info key
   ``contact_in_step`` (a contact at any physics step of the step) beside
   ``contact_active`` (at its last one).
+  Scripted humans are planned before the episode (``phri_envs.humans.feasibility``): a
+  behaviour the person cannot carry out is refused with a ``ValueError`` at ``gym.make`` /
+  ``reset`` naming the event, the argument and what is possible (``force_n`` and
+  ``hold_force_n`` at most 110 N on construction, a palm presses a handle with at most
+  50 N); pushes deliver ``force_n`` along ``direction`` within 10 % in every feasible
+  direction (planned aim point and hand turn: contact figures of the scenarios move);
+  labels gain ``missed_target`` and ``plan_note``, ``episode_metrics`` gains
+  ``behaviours_missed_target`` and ``behaviours_without_contact``; the ``random``
+  family's soft pushes are horizontal (the short tool under the flange
+  takes a palm only from the side).
 """
 
 from __future__ import annotations

@@ -4,6 +4,8 @@
   consistently (walking base, two-link arm, weld-aware target tracking).
 - ``behaviours``: ``SoftPush``, ``Hit``, ``Approach``, ``Idle`` (DESIGN.md), ``Retreat`` and
   ``Block``, frozen and validated, with their step-by-step runtimes.
+- ``feasibility``: what a person can do (reach, force, a clear way in) and the plan of each
+  contact; a request outside it is refused with a ``ValueError`` before the first step.
 - ``scenario``: ``Scenario`` (a timeline), ``ScenarioRunner`` (plays it, labels it) and
   ``EventLabel`` (ground truth).
 - ``scenarios``: ``SCENARIOS`` and ``make_scenario``.

@@ -11,6 +11,11 @@ raised-cosine ramps; hand speeds stay within the ISO 13855 hand approach speed
 (:data:`HAND_SPEED_MAX_M_S`) and walking within its walking speed
 (:data:`WALK_SPEED_MAX_M_S`).
 
+Every contact behaviour is planned before it runs (:func:`contact_request`,
+:class:`~phri_envs.humans.feasibility.ContactPlanner`: stance, aim point, hand turn, approach),
+or refused (``humans.feasibility``); the runtime carries the plan out and re-plans it, with
+the same target, direction and force, as the robot moves.
+
 Time line of a contact behaviour (``SoftPush``, ``Hit``, ``Block``), from ``t_start_s``:
 
 1. walk (``walk_s``): the person walks to a stance from which the hand reaches the target
