@@ -43,7 +43,6 @@ FORCE_TOLERANCE = 0.10
 AIM_TARGET = 0.95
 """The issue's target: first contact on the target body in at least 95 % of strikes."""
 
-CONTROL_DT_S = {"kr5": 0.012, "lwr4": 0.015}
 LWR4_HOLD_HZ = 4.0
 
 PUSH_DIRECTIONS: dict[str, dict[str, tuple[float, float, float]]] = {
@@ -99,16 +98,18 @@ class StillRobot:
                  drive: Any = None) -> None:
         from phri_envs.humans import Scenario, ScenarioRunner
         from phri_envs.robots.model import RobotModel
-        from phri_envs.sim.world import World
+        from phri_envs.robots.registry import get_robot
 
         self.robot = robot
-        self.world = World(robot)
+        spec = get_robot(robot)
+        self.world = spec.make_world()
         self.world.reset()
         self.model, self.data = self.world.model, self.world.data
-        self.runner = ScenarioRunner(Scenario(events=events, duration_s=duration_s))
+        self.runner = ScenarioRunner(Scenario(events=events, duration_s=duration_s),
+                                     robot=spec)
         self.runner.reset(self.model, self.data)  # ValueError: refused
         self.duration_s = duration_s
-        self.dt_s = CONTROL_DT_S[robot]
+        self.dt_s = spec.control_period_s
         self.n_sub = round(self.dt_s / self.world.timestep_s)
         self.pin = RobotModel.for_robot(robot)
         self.q0 = self.world.q_rad
@@ -291,6 +292,7 @@ def strike_job(job: dict[str, Any]) -> dict[str, Any]:
     import phri_envs  # noqa: F401  (registers the ids)
     from phri_envs.control import paper_policy
     from phri_envs.humans import Hit, Scenario
+    from phri_envs.robots.registry import get_robot
 
     robot, human, target = job["robot"], int(job["human"]), job["target"]
     speed, seed = float(job["speed_m_s"]), int(job["seed"])
@@ -305,10 +307,11 @@ def strike_job(job: dict[str, Any]) -> dict[str, Any]:
     # The walk may take longer than its nominal time (the stance moves with the robot).
     scenario = Scenario(events=[hit], duration_s=hit.nominal_end_s + 4.0, name="strike",
                         robot=robot)
-    kwargs = {"distance_sensing": "oracle"} if robot == "lwr4" else {}
-    env_id = "phri_envs/KR5Collab-v0" if robot == "kr5" else "phri_envs/LWR4Energy-v0"
+    spec = get_robot(robot)
+    # Distance sensing from the geometry (the depth pipeline's noise is not what is measured).
+    kwargs = {"distance_sensing": "oracle"} if spec.d_max_m is not None else {}
     try:
-        env = gym.make(env_id, scenario=scenario, **kwargs)
+        env = gym.make(spec.env_id, scenario=scenario, **kwargs)
         obs, _ = env.reset(seed=seed)
     except ValueError as error:
         return _row(**base, **_refusal(error))

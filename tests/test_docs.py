@@ -1,6 +1,6 @@
 """The documentation says what the code does: ids, arguments, defaults, info keys, metrics.
 
-The env pages are generated from the env modules' docstrings (``docs/hooks/generate.py``),
+The env pages are generated from the env classes' docstrings (``docs/hooks/generate.py``),
 so these checks are on the docstrings and on the hand-written pages. The site is built with
 ``mkdocs build --strict`` when mkdocs and its material theme are installed (skipped else).
 """
@@ -76,7 +76,7 @@ def _documented_default(item: str) -> Any:
 @pytest.mark.parametrize("env_id", phri_envs.ENV_IDS)
 def test_every_argument_is_documented_with_the_code_default(env_id: str) -> None:
     cls = gen.env_class(env_id)
-    doc = inspect.getmodule(cls).__doc__
+    doc = gen.env_doc(env_id)
     documented = _documented_args(doc)
     for name, default in gen.signature_defaults(cls).items():
         assert name in documented, f"{env_id}: argument {name!r} not in its docstring"
@@ -203,8 +203,8 @@ def test_metric_parameters_match_the_code() -> None:
 
 
 def test_metrics_page_lists_the_regions_and_end_effector_bodies() -> None:
+    from phri_envs.core.iso_ts15066 import REGION_KEYS, TRANSIENT_FACTOR
     from phri_envs.metrics.detection_scoring import END_EFFECTOR_BODIES
-    from phri_envs.metrics.iso_ts15066 import REGION_KEYS, TRANSIENT_FACTOR
 
     metrics = (DOCS / "metrics.md").read_text()
     assert all(f"`{key}`" in metrics for key in REGION_KEYS)
@@ -238,6 +238,21 @@ def test_every_id_has_a_page_in_the_nav() -> None:
         assert f"- reference/{name}.md" in nav
 
 
+@pytest.mark.parametrize("env_id", phri_envs.ENV_IDS)
+def test_help_on_the_env_prints_its_documentation(env_id: str) -> None:
+    """``help(env.unwrapped)`` (pydoc) shows the spaces, the arguments and the version
+    history, as Gymnasium's MuJoCo envs do."""
+    import pydoc
+
+    env = gym.make(env_id)
+    text = pydoc.render_doc(env.unwrapped, renderer=pydoc.plaintext)
+    env.close()
+    for section in ("## Action Space", "## Observation Space", "## Info", "## Arguments",
+                    "## Version History"):
+        assert section in text, f"{env_id}: {section!r} not in help(env.unwrapped)"
+    assert "See the module docstring" not in text
+
+
 def test_docstring_conversion() -> None:
     text = ("Title.\n\nText with ``code`` and :class:`~a.b.Cls`.\n"
             "Intro:\n- item one\n  continued\n  - nested\n\nBlock::\n\n    x = 1\n\n"
@@ -263,8 +278,26 @@ def test_site_builds_strictly(tmp_path: Path) -> None:
     assert done.returncode == 0, done.stderr[-3000:]
     assert "WARNING" not in done.stderr, done.stderr[-3000:]
     for env_id in phri_envs.ENV_IDS:
-        html = (tmp_path / "envs" / gen.env_slug(env_id) / "index.html").read_text()
+        html = (tmp_path / "envs" / f"{gen.env_slug(env_id)}.html").read_text()
         assert "Version History" in html and "Constructor defaults" in html
+    broken = _links_that_need_a_server(tmp_path)
+    assert not broken, f"links that do not open from file:// (page: link): {broken[:10]}"
+
+
+def _links_that_need_a_server(site: Path) -> list[str]:
+    """Relative links of the built pages that do not name an existing file: a folder
+    (``envs/kr5collab-v0/``) opens as a listing from ``file://``, not as the page."""
+    broken = []
+    for page in site.rglob("*.html"):
+        if page.name == "404.html":  # a server's error page: absolute links by design
+            continue
+        for link in re.findall(r'(?:href|src)="([^"]+)"', page.read_text()):
+            if re.match(r"[a-z][a-z0-9+.-]*:|#|//", link):  # http:, mailto:, data:, anchors
+                continue
+            target = (page.parent / link.split("#")[0].split("?")[0]).resolve()
+            if not target.is_file():
+                broken.append(f"{page.relative_to(site)}: {link}")
+    return broken
 
 
 def test_dataclass_defaults_shown_on_env_pages_are_the_code_ones() -> None:

@@ -24,18 +24,19 @@ from phri_envs.humans.feasibility import (
     InfeasibleError,
 )
 from phri_envs.humans.robot_view import RobotView
+from phri_envs.robots.registry import make_world
 from phri_envs.sim.world import World
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 
 
 def _scene(robot: str) -> tuple[World, ContactPlanner]:
-    world = World(robot)
+    world = make_world(robot)
     world.reset()
     for k in (0, 1):
         HumanHandles.from_model(world.model, k).place_at_rest(world.data)
     mujoco.mj_forward(world.model, world.data)
-    return world, ContactPlanner(world.model, RobotView(world.model))
+    return world, ContactPlanner(world.model, RobotView(world.model, robot))
 
 
 @pytest.fixture(scope="module")
@@ -49,7 +50,7 @@ def test_the_documented_values_are_the_codes() -> None:
     assert f"| {PALM_PRESS_FORCE_MAX_N:g} N |" in page
     assert f"| {math.degrees(PUSH_NORMAL_ANGLE_MAX_RAD):.1f} deg |" in page
     assert f"| {STANCE_MIN_FROM_ROBOT_AXIS_M:g} m |" in page
-    reach = HumanHandles.from_model(World("kr5").model, 0).arms["right"].reach_m
+    reach = HumanHandles.from_model(make_world("kr5").model, 0).arms["right"].reach_m
     assert f"| {reach:.2f} m" in page
 
 
@@ -103,7 +104,7 @@ def test_a_strike_without_direction_comes_from_where_it_can_and_says_so(kr5) -> 
 
 
 def test_refusals_name_the_argument_and_what_is_possible() -> None:
-    world = World("kr5")
+    world = make_world("kr5")
     world.reset()
     cases = [
         (Block(0.0, 2.0, point_m=(0.5, 0.0, 1.8)), r"^point_m: events\[0\] \(Block, human "
@@ -117,7 +118,7 @@ def test_refusals_name_the_argument_and_what_is_possible() -> None:
     ]
     for event, message in cases:
         with pytest.raises(ValueError, match=message):
-            ScenarioRunner(Scenario([event], event.nominal_end_s + 1.0)).reset(
+            ScenarioRunner(Scenario([event], event.nominal_end_s + 1.0), robot="kr5").reset(
                 world.model, world.data)
 
 

@@ -1,5 +1,5 @@
 """Every info dict has every key: ``reset``'s info carries the keys of a step's, with the same
-types (DESIGN.md's rule), in every registered env and under both shields; and
+types (``docs/metrics.md``'s rule), in every registered env and under both shields; and
 ``contact_in_step`` sees a strike that begins and ends within one control step, which
 ``contact_active`` (the state at the step's end) does not."""
 

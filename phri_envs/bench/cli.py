@@ -1,10 +1,19 @@
-"""``phri-bench``: run the benchmark suites of ``baselines/`` and write their results.
+"""``phri-bench``: run the benchmark suites and write their results.
 
-A suite is a module ``baselines.suite_<name>`` with ``run(options) -> SuiteResult``
-(``phri_envs.bench.suite``); suites are found by module name, so a new one appears as soon as
-its module exists. ``KNOWN_SUITES`` are the suites the project plans; one whose module is
-missing is reported as unavailable. A suite module may set ``QUICK_DEFAULT = False`` to stay
-out of the default selection (it then runs only when named with ``--suite``).
+A suite is a module with ``run(options) -> SuiteResult`` (``phri_envs.bench.suite``),
+registered under a name in the Python entry-point group ``phri_envs.suites`` (:data:`SUITE_GROUP`),
+so the library never imports a suite package by name and any installed package can add
+suites. The project's own (``baselines/suite_<name>.py``) are registered in its
+``pyproject.toml``, one line each::
+
+    [project.entry-points."phri_envs.suites"]
+    paper = "baselines.suite_paper"
+
+(a new entry appears after ``pip install -e .``, which ``make`` runs when ``pyproject.toml``
+changes). ``KNOWN_SUITES`` are the suites the project plans, in the order they run; one
+without an entry point is reported as unavailable. A suite module may set
+``QUICK_DEFAULT = False`` to stay out of the default selection (it then runs only when named
+with ``--suite``).
 
 Usage (from anywhere, once installed; ``make bench`` runs the quick default)::
 
@@ -12,11 +21,15 @@ Usage (from anywhere, once installed; ``make bench`` runs the quick default)::
     phri-bench --suite paper --suite perf   # just these
     phri-bench --full --seeds 0-19 --workers 2 --out out/bench-full
     phri-bench --list                       # the suites and whether they are available
+    phri-bench --backend ray --workers 8    # episodes as Ray tasks (local instance)
+    phri-bench --backend ray --address auto # ... on a running Ray cluster
 
 Output folder (``--out``, default ``out/bench``): ``<suite>.csv`` (the suite's rows),
-``<suite>.json`` (rows, data, figures, timing, options), the suite's PNG figures under
-``<suite>/``, and ``summary.md``: the run's command, date, machine and git commit, a status
-table, then every suite's Markdown section with its figures.
+``<suite>.json`` (rows, data, figures, timing, options and ``provenance``: the versions of
+Python, this package and every dependency that shapes the numbers, the CPU architecture and
+the git commit the run started from; ``phri_envs.bench.provenance``), the suite's PNG figures
+under ``<suite>/``, and ``summary.md``: the run's command, date, machine, versions and git
+commit, a status table, then every suite's Markdown section with its figures.
 
 Exit status: 0 when every selected suite ran; 1 when a suite raised (the others still run;
 the traceback goes to stderr and the summary) or a suite named with ``--suite`` is
@@ -27,30 +40,31 @@ and the valid values.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import dataclasses
 import datetime as _dt
 import importlib
+import importlib.metadata
 import json
 import math
 import os
-import pkgutil
 import platform
 import resource
-import subprocess
 import sys
 import time
 import traceback
 from pathlib import Path
 from typing import Any
 
+from phri_envs.bench import provenance
 from phri_envs.bench.suite import SuiteOptions, SuiteResult
 
 #: The suites the project defines, in the order they run and appear in the summary.
 KNOWN_SUITES: tuple[str, ...] = ("paper", "detection", "energy", "perf", "faults", "adversary",
-                                 "behaviours")
-#: Package that holds the suite modules.
-SUITE_PACKAGE = "baselines"
+                                 "redteam", "behaviours")
+#: Entry-point group under which suites are registered (``name = "module"``).
+SUITE_GROUP = "phri_envs.suites"
 #: Default episode seeds: quick and ``--full``.
 QUICK_SEEDS: tuple[int, ...] = (0, 1, 2, 3)
 FULL_SEEDS: tuple[int, ...] = tuple(range(20))
@@ -68,30 +82,29 @@ class SuiteOutcome:
     result: SuiteResult | None = None
 
 
+def suite_targets() -> dict[str, str]:
+    """``{suite name: module}`` of every entry point in :data:`SUITE_GROUP`."""
+    return {ep.name: ep.value
+            for ep in importlib.metadata.entry_points(group=SUITE_GROUP)}
+
+
 def discover_suites() -> list[str]:
-    """Names of the suite modules present in ``baselines`` (``suite_<name>``)."""
-    try:
-        package = importlib.import_module(SUITE_PACKAGE)
-    except ImportError:
-        return []
-    names = [m.name[len("suite_"):] for m in pkgutil.iter_modules(package.__path__)
-             if m.name.startswith("suite_")]
+    """Names of the registered suites, the ``KNOWN_SUITES`` first in their order."""
     order = {name: i for i, name in enumerate(KNOWN_SUITES)}
-    return sorted(names, key=lambda n: (order.get(n, len(order)), n))
+    return sorted(suite_targets(), key=lambda n: (order.get(n, len(order)), n))
 
 
 def load_suite(name: str) -> Any:
-    """The suite's module, or None when ``baselines.suite_<name>`` does not exist.
+    """The suite's module, or None when no entry point of that name is registered.
 
-    An import error inside an existing suite module is not hidden: it propagates.
+    An import error inside a registered suite module is not hidden: it propagates.
     """
-    module_name = f"{SUITE_PACKAGE}.suite_{name}"
-    try:
-        return importlib.import_module(module_name)
-    except ModuleNotFoundError as error:
-        if error.name in (module_name, SUITE_PACKAGE):
-            return None
-        raise
+    target = suite_targets().get(name)
+    if target is None:
+        return None
+    module_name, _, attr = target.partition(":")
+    module = importlib.import_module(module_name)
+    return getattr(module, attr) if attr else module
 
 
 def parse_seeds(text: str) -> tuple[int, ...]:
@@ -141,20 +154,14 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--out", type=Path, default=Path("out/bench"), metavar="DIR",
                         help="output folder (default: out/bench)")
     parser.add_argument("--list", action="store_true", help="list the suites and exit")
+    parser.add_argument("--backend", choices=("local", "ray"), default="local",
+                        help="where the suites' episodes run: local (a process pool, the "
+                             "default) or ray (Ray tasks: a local Ray instance of --workers "
+                             "CPUs, or the cluster at --address)")
+    parser.add_argument("--address", default=None, metavar="ADDR",
+                        help="with --backend ray: a running Ray cluster (auto, host:port, "
+                             "ray://host:port; default RAY_ADDRESS, else a local instance)")
     return parser
-
-
-def _git_commit() -> str:
-    root = Path(__file__).resolve().parents[2]
-    try:
-        out = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
-                             text=True, timeout=10, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain",
-                                "--untracked-files=no"], capture_output=True, text=True,
-                               timeout=10, check=True).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-    return out + (" (uncommitted changes)" if dirty else "")
 
 
 def _jsonable(value: Any) -> Any:
@@ -233,8 +240,12 @@ def _figure_md(figure: Path, out: Path) -> str:
 
 
 def write_outputs(outcomes: list[SuiteOutcome], options: SuiteOptions, out: Path,
-                  argv: list[str], total_wall_s: float) -> Path:
-    """The per-suite CSV and JSON files and ``summary.md``; returns the summary's path."""
+                  argv: list[str], total_wall_s: float, commit: str | None = None) -> Path:
+    """The per-suite CSV and JSON files and ``summary.md``; returns the summary's path.
+
+    ``commit``: the git commit the run started from (default: taken now).
+    """
+    made_by = provenance.record(commit)
     for o in outcomes:
         if o.result is None:
             continue
@@ -246,6 +257,7 @@ def write_outputs(outcomes: list[SuiteOutcome], options: SuiteOptions, out: Path
             "summary_md": r.summary_md, "wall_s": o.wall_s, "cpu_s": o.cpu_s,
             "options": {"quick": options.quick, "seeds": list(options.seeds),
                         "workers": options.workers},
+            "provenance": made_by,
         }
         (out / f"{o.name}.json").write_text(
             json.dumps(_jsonable(payload), indent=1, allow_nan=False) + "\n")
@@ -258,7 +270,8 @@ def write_outputs(outcomes: list[SuiteOutcome], options: SuiteOptions, out: Path
         f"- date: {_dt.datetime.now(_dt.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}",
         f"- machine: {platform.machine()}, {os.cpu_count()} CPUs, Python "
         f"{platform.python_version()}, {platform.system()} {platform.release()}",
-        f"- git commit: {_git_commit()}",
+        f"- versions: {provenance.describe(made_by)}",
+        f"- git commit: {made_by['git_commit']}",
         f"- total wall time: {total_wall_s:.1f} s; CPU time {sum(o.cpu_s for o in outcomes):.1f} s "
         "(this process and its workers; on a loaded machine compare this, not the wall time)",
         "",
@@ -296,7 +309,7 @@ def main(argv: list[str] | None = None) -> int:
             module = load_suite(name) if name in available else None
             quick = getattr(module, "QUICK_DEFAULT", True) if module else False
             state = ("available" + ("" if quick else ", not in the quick default")
-                     if module else "unavailable (no module baselines.suite_" + name + ")")
+                     if module else f"unavailable (no entry point {name!r} in {SUITE_GROUP})")
             print(f"{name:<10} {state}")
         return 0
     if args.suite:
@@ -316,11 +329,29 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(str(error))
     workers = args.workers if args.workers is not None else max(1, min(os.cpu_count() or 1, 2))
     out: Path = args.out
+    commit = provenance.git_commit()  # before the run writes anything (--out may be tracked)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         parser.error(f"--out: cannot create {str(out)!r}: {error.strerror}")
 
+    from phri_envs.bench.parallel import use_backend
+
+    if args.address is not None and args.backend != "ray":
+        parser.error("--address: only with --backend ray")
+    stack = contextlib.ExitStack()
+    try:
+        stack.enter_context(use_backend(args.backend, args.address, workers))
+    except ValueError as error:  # Ray missing or the address unreachable
+        parser.error(f"--{error}")
+    with stack:
+        return _run_suites(args, selected, available, seeds, workers, out, argv, commit)
+
+
+def _run_suites(args: argparse.Namespace, selected: list[str], available: list[str],
+                seeds: tuple[int, ...], workers: int, out: Path, argv: list[str],
+                commit: str | None = None) -> int:
+    """The suite loop of :func:`main` (on the backend it set up)."""
     from tqdm import tqdm
 
     outcomes: list[SuiteOutcome] = []
@@ -339,7 +370,7 @@ def main(argv: list[str] | None = None) -> int:
             continue
         if module is None:
             explicit_unavailable |= bool(args.suite)
-            message = f"no module {SUITE_PACKAGE}.suite_{name}"
+            message = f"no entry point {name!r} in {SUITE_GROUP}"
             tqdm.write(f"phri-bench: suite {name!r} is unavailable ({message})", file=sys.stderr)
             outcomes.append(SuiteOutcome(name, "unavailable", message=message))
             continue
@@ -360,9 +391,11 @@ def main(argv: list[str] | None = None) -> int:
         for name in KNOWN_SUITES:
             if name not in available:
                 outcomes.append(SuiteOutcome(name, "unavailable",
-                                             message=f"no module {SUITE_PACKAGE}.suite_{name}"))
+                                             message=f"no entry point {name!r} in "
+                                                     f"{SUITE_GROUP}"))
     options = SuiteOptions(quick=not args.full, seeds=seeds, workers=workers, out_dir=out)
-    summary = write_outputs(outcomes, options, out, argv, time.perf_counter() - start)
+    summary = write_outputs(outcomes, options, out, argv, time.perf_counter() - start,
+                            commit)
     by_status = {status: [o.name for o in outcomes if o.status == status]
                  for status in ("ok", "failed", "unavailable", "skipped")}
     print(f"phri-bench: wrote {summary}; " + "; ".join(

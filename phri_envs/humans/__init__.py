@@ -2,7 +2,7 @@
 
 - ``body``: handles on an attached person and the helpers that move their mocap targets
   consistently (walking base, two-link arm, weld-aware target tracking).
-- ``behaviours``: ``SoftPush``, ``Hit``, ``Approach``, ``Idle`` (DESIGN.md), ``Retreat`` and
+- ``behaviours``: ``SoftPush``, ``Hit``, ``Approach``, ``Idle`` (the public ones), ``Retreat`` and
   ``Block``, frozen and validated, with their step-by-step runtimes.
 - ``feasibility``: what a person can do (reach, force, a clear way in) and the plan of each
   contact; a request outside it is refused with a ``ValueError`` before the first step.

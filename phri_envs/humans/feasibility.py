@@ -62,6 +62,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from phri_envs.core.iso_ts15066 import BODY_REGIONS
 from phri_envs.humans.body import (
     SIDES,
     TRUNK_SEGMENTS,
@@ -73,7 +74,6 @@ from phri_envs.humans.body import (
     yaw_quat,
 )
 from phri_envs.humans.robot_view import RobotView
-from phri_envs.metrics.iso_ts15066 import BODY_REGIONS
 
 FloatArray = NDArray[np.float64]
 

@@ -18,9 +18,12 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import json
 import math
-from collections.abc import Iterable
-from dataclasses import dataclass, field
+from collections.abc import Iterable, Mapping
+from dataclasses import MISSING, dataclass, field, fields
+from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -49,7 +52,8 @@ from phri_envs.humans.feasibility import (
     feasible_targets,
 )
 from phri_envs.humans.robot_view import ContactReading, RobotView
-from phri_envs.metrics.detection_scoring import END_EFFECTOR_BODIES
+from phri_envs.robots.registry import RobotSpec, get_robot, robot_names
+from phri_envs.sim.world import FLANGE_SITE, bodies_beyond_site
 
 CONTACT_CLASSES: tuple[str, ...] = (
     "none",
@@ -58,10 +62,7 @@ CONTACT_CLASSES: tuple[str, ...] = (
     "body_collision",
     "collision_during_collaboration",
 )
-"""Contact classes of the labels: the ``detection`` names of DESIGN.md (plus "none")."""
-
-#: The end effector: the bodies behind the KR5's F/T sensor (the scoring's definition).
-_EE_BODIES = END_EFFECTOR_BODIES
+"""Contact classes of the labels: the ``detection`` names of ``docs/metrics.md`` (plus "none")."""
 
 
 @dataclass(frozen=True)
@@ -82,8 +83,8 @@ class EventLabel:
         contact_end_s: last one so far (s), None if none.
         contact_class: the detection a correct detector should report for this event's
             contact (:data:`CONTACT_CLASSES`): soft pushes ``"intentional_contact"``; hits
-            whose first contact is on the end effector (``tool``, ``mini45``: the bodies
-            behind the F/T sensor) ``"ee_collision"``, wherever they aimed; other hits
+            whose first contact is on the end effector (``RobotSpec.end_effector_bodies``:
+            the KR5's ``mini45`` and ``tool``) ``"ee_collision"``, wherever they aimed; other hits
             ``"body_collision"``, or ``"collision_during_collaboration"`` when they begin
             while another person pushes the tool; blocks by the robot bodies touched;
             ``"none"`` for events without a contact.
@@ -134,7 +135,8 @@ class Scenario:
             open-ended ones, ``Approach`` and ``Retreat``, give way to the next).
         duration_s: episode length (s), covering every event's nominal end.
         name: a label for the scenario.
-        robot: the robot it was written for (``"kr5"``, ``"lwr4"``) or None for any.
+        robot: the robot it was written for (a registered name,
+            ``phri_envs.robots.robot_names()``) or None for any.
     """
 
     events: tuple[Behaviour, ...]
@@ -157,8 +159,9 @@ class Scenario:
             raise ValueError(f"duration_s: expected a number, got {self.duration_s!r}")
         if not (0.0 < float(self.duration_s) < math.inf):
             raise ValueError(f"duration_s: must be in (0, inf), got {self.duration_s!r}")
-        if self.robot is not None and self.robot not in ("kr5", "lwr4"):
-            raise ValueError(f"robot: unknown {self.robot!r}; valid choices: [None, 'kr5', 'lwr4']")
+        if self.robot is not None and self.robot not in robot_names():
+            raise ValueError(f"robot: unknown {self.robot!r}; valid choices: "
+                             f"{[None, *robot_names()]}")
         for human in sorted({e.human for e in events}):
             mine = sorted(
                 ((i, e) for i, e in enumerate(events) if e.human == human),
@@ -180,6 +183,128 @@ class Scenario:
     def humans(self) -> tuple[int, ...]:
         """The people the events involve."""
         return tuple(sorted({e.human for e in self.events}))
+
+    # -- serialisation ------------------------------------------------------------------------
+
+    def to_dict(self) -> dict[str, Any]:
+        """The scenario as plain data (JSON-ready): ``name``, ``duration_s``, ``robot`` and
+        ``events``, one dict per behaviour with its class name under ``"type"`` and every
+        field of its dataclass (tuples as lists). :meth:`from_dict` inverts it exactly:
+        ``Scenario.from_dict(s.to_dict()) == s``, so a scenario found by a search replays bit
+        for bit (same seed, same rollout)."""
+        return {
+            "name": self.name,
+            "duration_s": self.duration_s,
+            "robot": self.robot,
+            "events": [behaviour_to_dict(e) for e in self.events],
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> Scenario:
+        """The scenario of a :meth:`to_dict` dict.
+
+        Raises:
+            ValueError: not a mapping, a missing or unknown key (named, with the valid
+                ones), an unknown behaviour type or field, or any value the dataclasses
+                reject (their own messages).
+        """
+        if not isinstance(data, Mapping):
+            raise ValueError(f"scenario: expected a dict, got {type(data).__name__}")
+        _check_keys("scenario", data, required=("events", "duration_s"),
+                    allowed=("name", "duration_s", "robot", "events"))
+        events = data["events"]
+        if isinstance(events, (str, bytes, Mapping)) or not isinstance(events, Iterable):
+            raise ValueError(f"events: expected a list of behaviour dicts, got {events!r}")
+        return cls(
+            events=tuple(behaviour_from_dict(e, index=i) for i, e in enumerate(events)),
+            duration_s=data["duration_s"],
+            name=data.get("name", "custom"),
+            robot=data.get("robot"),
+        )
+
+    def to_json(self, indent: int | None = 1) -> str:
+        """:meth:`to_dict` as JSON text (floats written exactly: ``repr``)."""
+        return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
+
+    @classmethod
+    def from_json(cls, text: str) -> Scenario:
+        """The scenario of :meth:`to_json` text (ValueError for malformed JSON)."""
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as error:
+            raise ValueError(f"scenario: not valid JSON ({error})") from None
+        return cls.from_dict(data)
+
+    def save_json(self, path: str | Path) -> Path:
+        """Write :meth:`to_json` to ``path``; returns the path."""
+        out = Path(path)
+        out.write_text(self.to_json() + "\n")
+        return out
+
+    @classmethod
+    def load_json(cls, path: str | Path) -> Scenario:
+        """The scenario saved at ``path`` by :meth:`save_json`."""
+        return cls.from_json(Path(path).read_text())
+
+
+def behaviour_to_dict(behaviour: Behaviour) -> dict[str, Any]:
+    """A behaviour as plain data: ``{"type": <class name>, <field>: <value>, ...}``."""
+    if not isinstance(behaviour, BEHAVIOUR_TYPES):
+        raise ValueError(
+            f"events: unknown behaviour {behaviour!r}; valid choices: "
+            f"{[t.__name__ for t in BEHAVIOUR_TYPES]}"
+        )
+    out: dict[str, Any] = {"type": type(behaviour).__name__}
+    for f in fields(behaviour):
+        value = getattr(behaviour, f.name)
+        out[f.name] = list(value) if isinstance(value, tuple) else value
+    return out
+
+
+def behaviour_from_dict(data: Mapping[str, Any], index: int | None = None) -> Behaviour:
+    """The behaviour of a :func:`behaviour_to_dict` dict.
+
+    A field the dataclass normalises on construction (a direction made a unit vector) keeps
+    its stored value when that already is the normalised one up to rounding (1e-12), so
+    that the round trip is exact.
+
+    Raises:
+        ValueError: no or an unknown ``"type"``, an unknown or missing field (named), or a
+            value the dataclass rejects.
+    """
+    where = "events" if index is None else f"events[{index}]"
+    if not isinstance(data, Mapping):
+        raise ValueError(f"{where}: expected a behaviour dict, got {data!r}")
+    types = {t.__name__: t for t in BEHAVIOUR_TYPES}
+    name = data.get("type")
+    if name not in types:
+        raise ValueError(f"{where}: unknown behaviour type {name!r}; valid choices: "
+                         f"{sorted(types)}")
+    kind = types[name]
+    spec = {f.name: f for f in fields(kind)}
+    required = [n for n, f in spec.items()
+                if f.default is MISSING and f.default_factory is MISSING]
+    _check_keys(f"{where} ({name})", data, required=required, allowed=("type", *spec))
+    values = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items() if k != "type"}
+    behaviour = kind(**values)
+    for key, stored in values.items():
+        built = getattr(behaviour, key)
+        if (built != stored and isinstance(stored, tuple) and isinstance(built, tuple)
+                and len(built) == len(stored)
+                and np.allclose(built, stored, rtol=0.0, atol=1e-12)):
+            object.__setattr__(behaviour, key, tuple(float(x) for x in stored))
+    return behaviour
+
+
+def _check_keys(where: str, data: Mapping[str, Any], required: Iterable[str],
+                allowed: Iterable[str]) -> None:
+    allowed = tuple(allowed)
+    unknown = sorted(str(k) for k in data if k not in allowed)
+    if unknown:
+        raise ValueError(f"{where}: unknown field(s) {unknown}; valid fields: {list(allowed)}")
+    missing = [k for k in required if k not in data]
+    if missing:
+        raise ValueError(f"{where}: missing field(s) {missing}")
 
 
 @dataclass
@@ -226,12 +351,20 @@ class ScenarioRunner:
 
     Args:
         scenario: the timeline.
+        robot: the robot it plays against (spec or registered name): its tool, grasp site
+            and end effector. None: the scenario's robot if it names one, else the
+            conventions of ``phri_envs.sim.world`` (the bodies beyond the flange).
     """
 
-    def __init__(self, scenario: Scenario) -> None:
+    def __init__(self, scenario: Scenario, robot: str | RobotSpec | None = None) -> None:
         if not isinstance(scenario, Scenario):
             raise ValueError(f"scenario: expected a Scenario, got {scenario!r}")
         self.scenario = scenario
+        if robot is None and scenario.robot is not None:
+            robot = scenario.robot
+        self.robot_spec: RobotSpec | None = get_robot(robot) if robot is not None else None
+        self._ee_bodies: frozenset[str] = frozenset(
+            self.robot_spec.end_effector_bodies if self.robot_spec is not None else ())
         self._people: dict[int, _Person] = {}
         self._records: list[_Record] = []
         self._robot: RobotView | None = None
@@ -266,7 +399,9 @@ class ScenarioRunner:
         """
         del np_random
         self._model = model
-        self._robot = RobotView(model)
+        self._robot = RobotView(model, self.robot_spec)
+        if self.robot_spec is None:
+            self._ee_bodies = frozenset(bodies_beyond_site(model, FLANGE_SITE))
         n_humans = 0
         while mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"human{n_humans}/base") >= 0:
             n_humans += 1
@@ -432,7 +567,7 @@ class ScenarioRunner:
                 for side, g in person.handles.hand_geom.items():
                     if int(a[i]) == g:
                         person.touched[side] = True
-                        if body in _EE_BODIES:
+                        if body in self._ee_bodies:
                             person.hand_ee_bodies_since[side].add(body)
 
     # -- ground truth -------------------------------------------------------------------------
@@ -452,7 +587,7 @@ class ScenarioRunner:
         """Intent of a contact with ``human`` at ``t_s`` (for ``SafetyMetrics.intent_of``).
 
         "intentional" only for what a soft push intends: the pushing hand (segment
-        ``human<k>/hand_<side>``) on the end effector (``tool`` or ``mini45``). Anything
+        ``human<k>/hand_<side>``) on the end effector (``RobotSpec.end_effector_bodies``). Anything
         else is "accidental", during a soft push too: an elbow that meets link 5 while the
         hand reaches for the handle is a collision, not guidance. ``segment`` and
         ``robot_body`` left out: the person's intent alone.
@@ -463,7 +598,7 @@ class ScenarioRunner:
         hand = getattr(record.event, "hand", None)
         if segment is not None and hand is not None and not segment.endswith(f"/hand_{hand}"):
             return "accidental"
-        if robot_body is not None and robot_body not in _EE_BODIES:
+        if robot_body is not None and robot_body not in self._ee_bodies:
             return "accidental"
         return "intentional"
 
@@ -548,7 +683,7 @@ class ScenarioRunner:
             side = record.event.hand
             bodies = set(person.hand_ee_bodies_since[side])
             if reading.hand_active[side]:
-                bodies |= reading.bodies & _EE_BODIES
+                bodies |= reading.bodies & self._ee_bodies
             active = bool(bodies)
         else:
             active = reading.active or person.touched_any
@@ -585,8 +720,13 @@ class ScenarioRunner:
             plan_note=r.plan_note,
         )
 
-    @staticmethod
-    def _missed_target(r: _Record) -> bool | None:
+    def _target_body_name(self, target: str) -> str:
+        """The robot body a target names (``"tool"``: the spec's tool body)."""
+        if self._robot is None:
+            return target
+        return self._robot.model.body(self._robot.target_body(target)).name
+
+    def _missed_target(self, r: _Record) -> bool | None:
         """:attr:`EventLabel.missed_target` of a record."""
         e = r.event
         if not isinstance(e, (SoftPush, Hit)):
@@ -594,8 +734,9 @@ class ScenarioRunner:
         if r.first_contact_bodies is None:
             return True if r.finished else None
         if isinstance(e, SoftPush):
-            return not (r.first_contact_by_hand and r.first_contact_bodies == {"tool"})
-        return r.first_contact_bodies != {e.target}
+            return not (r.first_contact_by_hand
+                        and r.first_contact_bodies == {self._target_body_name("tool")})
+        return r.first_contact_bodies != {self._target_body_name(e.target)}
 
     def behaviour_summary(self) -> dict[str, int]:
         """Counts over the events so far, for ``episode_metrics``: ``behaviours_missed_target``
@@ -633,7 +774,8 @@ class ScenarioRunner:
         if e.kind == "hit":
             # Where the strike landed (the bodies of its first contact), not where it aimed:
             # a hand aimed at the tool that meets the wrist is a body collision.
-            on_ee = r.first_bodies <= _EE_BODIES if r.first_bodies else e.target == "tool"
+            on_ee = (r.first_bodies <= self._ee_bodies if r.first_bodies
+                     else e.target == "tool")
             if on_ee:
                 return "ee_collision"
             start, _ = self._contact_window(r)
@@ -646,5 +788,5 @@ class ScenarioRunner:
         if e.kind == "block":
             if not r.bodies:
                 return "ee_collision"
-            return "ee_collision" if r.bodies <= _EE_BODIES else "body_collision"
+            return "ee_collision" if r.bodies <= self._ee_bodies else "body_collision"
         return "none"
