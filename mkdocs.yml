@@ -44,6 +44,7 @@ nav:
   - Benchmark (phri-bench): benchmark.md
   - Training an adversary: adversary.md
   - Red-teaming by search: redteam.md
+  - Speed and vector envs: speed.md
   - Adding a robot or a scenario: extending.md
   - Sources:
       - sources/index.md
@@ -66,4 +67,7 @@ nav:
       - reference/scenarios.md
       - reference/feasibility.md
       - reference/phri_bench.md
+      - reference/substeps.md
+      - reference/limb_springs.md
+      - reference/vector.md
   - Reference results: results/summary.md

@@ -70,19 +70,22 @@ def test_shields_reset_info_has_every_key_of_a_step(env_id: str, shield: type) -
 
 
 def test_contact_in_step_sees_a_strike_contact_active_misses() -> None:
-    """A 2 m/s strike of a 0.6 kg hand on the KR5's tool lasts a few milliseconds: in some
-    step the contact begins and ends (``contact_in_step`` and ``contact_force_n`` > 0, not
+    """Strikes at 1.6-1.9 m/s of a 0.6 kg hand on the KR5's tool last 6-8 ms: in some step
+    a contact begins and ends (``contact_in_step`` and ``contact_force_n`` > 0, not
     ``contact_active``); every step with ``contact_active`` has ``contact_in_step``."""
-    hit = Hit(t_start_s=0.0, target="tool", speed_m_s=2.0, walk_s=1.0, reach_s=0.8)
-    env = gym.make("phri_envs/KR5Collab-v0",
-                   scenario=Scenario([hit], duration_s=hit.nominal_end_s + 0.5))
-    env.reset(seed=0)
     rows = []
-    done = False
-    while not done:
-        _, _, term, trunc, info = env.step(np.zeros(6, dtype=np.float32))
-        rows.append((info["contact_active"], info["contact_in_step"], info["contact_force_n"]))
-        done = term or trunc
+    for speed_m_s in (1.6, 1.7, 1.8, 1.9):  # where the 12 ms steps cut the strike varies
+        hit = Hit(t_start_s=0.0, target="tool", speed_m_s=speed_m_s, walk_s=1.0, reach_s=0.8)
+        env = gym.make("phri_envs/KR5Collab-v0",
+                       scenario=Scenario([hit], duration_s=hit.nominal_end_s + 0.5))
+        env.reset(seed=0)
+        done = False
+        while not done:
+            _, _, term, trunc, info = env.step(np.zeros(6, dtype=np.float32))
+            rows.append((info["contact_active"], info["contact_in_step"],
+                         info["contact_force_n"]))
+            done = term or trunc
+        env.close()
     active = np.array([r[0] for r in rows])
     in_step = np.array([r[1] for r in rows])
     force = np.array([r[2] for r in rows])

@@ -43,7 +43,8 @@ APPROACH_DISTANCE_CAP_M = 1.0
 _AGENT = 0
 #: The EnergyShield's NaN info values (nobody sensed) as reported here: no bound, no energy
 #: (NaN != NaN would make two equal rollouts' infos differ).
-_NAN_STANDS_FOR = {"kinetic_energy_limit_j": math.inf, "shield_kinetic_energy_j": 0.0}
+_NAN_STANDS_FOR = {"kinetic_energy_limit_j": math.inf, "shield_kinetic_energy_j": 0.0,
+                   "shield_kinetic_energy_limit_ratio": 0.0}
 
 
 def robot_controllers(arm: str | RobotSpec) -> tuple[str, ...]:
@@ -240,8 +241,9 @@ class HumanAdversaryEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
       robot's).
     - ``robot_reward_tracking``: the robot env's own reward (its ``reward_tracking``, renamed:
       it is not a term of this reward).
-    - LWR4 with ``"energy_qp"``: the shield's ``kinetic_energy_limit_j`` and
-      ``shield_kinetic_energy_j`` are ``inf`` and 0 (not NaN) while nobody is sensed.
+    - LWR4 with ``"energy_qp"``: the shield's ``kinetic_energy_limit_j``,
+      ``shield_kinetic_energy_j`` and ``shield_kinetic_energy_limit_ratio`` are ``inf``, 0
+      and 0 (not NaN) while nobody is sensed.
     - on the last step ``episode_metrics``: ``SafetyMetrics.episode_metrics()`` of the episode
       plus ``"adversary"``: ``objective``, ``totals`` (per objective), ``settled_by_intent``
       and ``events`` (one dict per settled contact event: onset, intent, robot body, region,
@@ -288,6 +290,8 @@ class HumanAdversaryEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     - v1 (unreleased): the robot side's noise and scenario streams are spawned per episode
       (the robot envs' v1), so seeded rollouts differ from v0's; the LWR4 side's observation
       carries ``human_point_m``, ``human_point_valid``; the documentation is the class's;
+      the robot env's one-call physics, recorded 1 kHz ground truth and human limb springs
+      (the robot envs' v1); vector envs through ``gymnasium.make_vec``;
       ``reset``'s info carries every key of a step's info (the robot side's reset info,
       reward terms and scores 0), where it was empty; the info key ``contact_in_step``
       beside ``contact_active``.

@@ -263,12 +263,14 @@ class RobotSpec:
         """The robot's task env class (:attr:`env`)."""
         return load_entry_point(self.env)
 
-    def make_world(self, sleep: bool = False) -> World:
-        """A ``phri_envs.sim.world.World`` of this robot's scene."""
+    def make_world(self, sleep: bool = False, control_dt_s: float | None = None) -> World:
+        """A ``phri_envs.sim.world.World`` of this robot's scene (``control_dt_s``: record
+        the substeps of that control period, ``phri_envs.sim.substeps``)."""
         from phri_envs.sim.world import World
 
         return World(self.scene_path, joint_names=self.joint_names,
-                     payload_bodies=self.payload_bodies, sleep=sleep, name=self.name)
+                     payload_bodies=self.payload_bodies, sleep=sleep, name=self.name,
+                     control_dt_s=control_dt_s)
 
     def robot_model(self) -> RobotModel:
         """The Pinocchio model of the robot-only file (``phri_envs.robots.model``)."""
@@ -359,9 +361,11 @@ def get_robot(robot: str | RobotSpec) -> RobotSpec:
     return ROBOT_REGISTRY[robot]
 
 
-def make_world(robot: str | RobotSpec, sleep: bool = False) -> World:
-    """``get_robot(robot).make_world(sleep)``: the simulated world of a robot's scene."""
-    return get_robot(robot).make_world(sleep)
+def make_world(robot: str | RobotSpec, sleep: bool = False,
+               control_dt_s: float | None = None) -> World:
+    """``get_robot(robot).make_world(sleep, control_dt_s)``: the simulated world of a
+    robot's scene."""
+    return get_robot(robot).make_world(sleep, control_dt_s)
 
 
 # -- the shipped robots ----------------------------------------------------------------------
