@@ -42,6 +42,7 @@ nav:
   - Shields around your policy: shields.md
   - Reproductions: reproductions.md
   - Benchmark (phri-bench): benchmark.md
+  - Benchmark your own controller: plugins.md
   - Training an adversary: adversary.md
   - Red-teaming by search: redteam.md
   - Speed and vector envs: speed.md

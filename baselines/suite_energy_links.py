@@ -27,6 +27,12 @@ above 1.05, counted as in ``baselines.suite_energy``). The distance comes from t
 
 Quick: blocks at 0.5 of ``link3``, ``link5`` and the ``tool``, ``end_effector`` and
 ``segments``, oracle (6 episodes of 4.6 s).
+
+Controllers (``phri_envs.bench.controllers``): ``paper`` is the variants above (the energy
+paper's method and the package's per-segment extension). Every other controller of the run
+that applies to the LWR4 plays the same cases (same scenarios, seed 0), as a variant named
+after it, a column beside the paper's in the table. Rows carry ``controller``;
+``data["controllers"][name]["aggregate"]`` (keys ``"<sensing>/<segment>/<variant>"``).
 """
 
 from __future__ import annotations
@@ -37,7 +43,8 @@ from typing import Any
 
 import numpy as np
 
-from phri_envs.bench.parallel import parallel_map
+from phri_envs.bench import controllers as bench_controllers
+from phri_envs.bench.controllers import PAPER, Controller, run_jobs
 from phri_envs.bench.suite import SuiteOptions, SuiteResult
 
 #: The segments a hand is put in the way of (quick: three of them, across the arm).
@@ -53,6 +60,8 @@ QUICK_VARIANTS: tuple[str, ...] = ("end_effector", "segments")
 FULL_VARIANTS: tuple[str, ...] = ("free", "end_effector", "segments")
 #: The paper's figure with its constraints (Sec. 4.3): dissipated at the impact (J).
 PAPER_DISSIPATED_J = 0.02
+#: The robots this suite runs controllers on (``phri_envs.bench.suite``).
+ROBOTS = ("lwr4",)
 
 
 @cache
@@ -104,37 +113,65 @@ def scenario_of(kind: str, segment: str, fraction: float) -> Any:
                     name=f"energy_links_{kind}_{segment}", robot="lwr4")
 
 
-def run_episode(job: tuple[str, str, float, str, str]) -> dict[str, Any]:
-    """One (kind, segment, fraction, variant, sensing) episode: its row."""
-    import gymnasium as gym
+def free(env: Any) -> tuple[Any, Any]:
+    """The ``free`` variant: ``paper_policy`` without constraints (a controller factory)."""
+    from phri_envs.control.paper_policies import paper_policy
 
-    import phri_envs  # noqa: F401
-    from baselines.suite_energy import over_limit_counter
+    return env, paper_policy(env)
+
+
+def end_effector(env: Any) -> tuple[Any, Any]:
+    """The ``end_effector`` variant: the paper's constraint on the end effector alone."""
     from phri_envs.control.energy_qp import EnergyQPParams
     from phri_envs.control.paper_policies import paper_policy
     from phri_envs.shields import EnergyShield
 
-    kind, segment, fraction, variant, sensing = job
-    env = gym.make("phri_envs/LWR4Energy-v0", scenario=scenario_of(kind, segment, fraction),
-                   distance_sensing=sensing)
-    if variant == "end_effector":
-        env = EnergyShield(env, params=EnergyQPParams(segments="end_effector"))
-    elif variant == "segments":
-        env = EnergyShield(env)
-    policy = paper_policy(env)
-    obs, info = env.reset(seed=0)
+    shield = EnergyShield(env, params=EnergyQPParams(segments="end_effector"))
+    return shield, paper_policy(shield)
+
+
+def segments(env: Any) -> tuple[Any, Any]:
+    """The ``segments`` variant: ``EnergyShield``'s default, every segment."""
+    from phri_envs.control.paper_policies import paper_policy
+    from phri_envs.shields import EnergyShield
+
+    shield = EnergyShield(env)
+    return shield, paper_policy(shield)
+
+
+#: ``paper``'s variants as controllers (module docstring).
+PAPER_VARIANTS: dict[str, Controller] = {
+    v: Controller(PAPER.name, f"baselines.suite_energy_links:{v}", builtin=True)
+    for v in FULL_VARIANTS}
+
+
+def run_episode(job: tuple[str, str, float, str, str, Controller]) -> dict[str, Any]:
+    """One (kind, segment, fraction, variant, sensing, controller) episode: its row
+    (``variant`` is the controller's name for a controller other than ``paper``)."""
+    import gymnasium as gym
+
+    import phri_envs  # noqa: F401
+    from baselines.suite_energy import over_limit_counter
+
+    kind, segment, fraction, variant, sensing, controller = job
     over = over_limit_counter()
-    braking = 0
-    while True:
-        obs, _, terminated, truncated, info = env.step(policy(obs))
-        braking += info.get("shield_qp_status", "optimal") != "optimal"
-        over(info, float(env.unwrapped.data.time))
-        if terminated or truncated:
-            break
-    env.close()
+    tally = {"braking": 0}
+    made: dict[str, Any] = {}
+
+    def on_step(acted_on: dict[str, Any], info: dict[str, Any]) -> None:
+        tally["braking"] += info.get("shield_qp_status", "optimal") != "optimal"
+        over(info, float(made["base"].data.time))
+
+    run = bench_controllers.run_episode(
+        PAPER_VARIANTS[variant] if controller.name == PAPER.name else controller,
+        lambda: gym.make("phri_envs/LWR4Energy-v0",
+                         scenario=scenario_of(kind, segment, fraction), distance_sensing=sensing),
+        0, on_build=lambda stepped: made.update(base=stepped.unwrapped), on_step=on_step)
+    info, braking = run.info, tally["braking"]
     m = info["episode_metrics"]
     before = [e["energy_before_j"] for e in m["events"] if math.isfinite(e["energy_before_j"])]
-    return {"kind": kind, "segment": segment, "fraction": fraction, "variant": variant,
+    return {"controller": controller.name, "kind": kind, "segment": segment,
+            "fraction": fraction, "variant": variant,
             "sensing": sensing, "n_contact_events": m["n_contact_events"],
             "contact_bodies": ",".join(sorted(m["contact_events_by_robot_body"])),
             "peak_dissipated_energy_j": m["peak_dissipated_energy_j"],
@@ -148,8 +185,12 @@ def _fmt(x: float) -> str:
     return "-" if not math.isfinite(x) else (f"{x:.3g}" if abs(x) < 100 else f"{x:.0f}")
 
 
-def summarise(rows: list[dict[str, Any]], variants: tuple[str, ...]) -> tuple[str, dict]:
-    """The Markdown section and the aggregate numbers."""
+def summarise(rows: list[dict[str, Any]], variants: tuple[str, ...]
+              ) -> tuple[str, dict[str, dict[str, Any]]]:
+    """The Markdown section and the aggregate numbers per controller (``variants``:
+    ``paper``'s; every other controller's rows are a variant named after it)."""
+    columns = [(PAPER.name, v) for v in variants] + [
+        (c, c) for c in dict.fromkeys(r["controller"] for r in rows) if c != PAPER.name]
     md = ["## energy_links: the energy limit on every link", "",
           "A hand held where each segment passes (`block`, at fractions of the robot's first "
           "A-B move) or striking it at 1 m/s (`hit`), `LWR4Energy-v0` driven by "
@@ -160,16 +201,16 @@ def summarise(rows: list[dict[str, Any]], variants: tuple[str, ...]) -> tuple[st
           "to its limit out of contact and the steps above 1.05 (of the steps out of "
           "contact).", ""]
     header = "| sensing | segment | cases | " + " | ".join(
-        f"{v}: dissipated J / before J / ratio max / steps > 1.05" for v in variants) + " |"
-    md += [header, "|---|---|---|" + "---|" * len(variants)]
-    aggregate: dict[str, Any] = {}
+        f"{v}: dissipated J / before J / ratio max / steps > 1.05" for _, v in columns) + " |"
+    md += [header, "|---|---|---|" + "---|" * len(columns)]
+    aggregate: dict[str, dict[str, Any]] = {}
     sensings = sorted({r["sensing"] for r in rows}, key=["oracle", "depth"].index)
     for sensing in sensings:
         for segment in [s for s in SEGMENTS if any(r["segment"] == s for r in rows)]:
             cells, cases = [], 0
-            for variant in variants:
+            for controller, variant in columns:
                 sel = [r for r in rows if r["sensing"] == sensing and r["segment"] == segment
-                       and r["variant"] == variant]
+                       and r["variant"] == variant and r["controller"] == controller]
                 cases = len(sel)
                 diss = max((r["peak_dissipated_energy_j"] for r in sel), default=math.nan)
                 before = max((r["max_energy_before_impact_j"] for r in sel), default=math.nan)
@@ -177,7 +218,7 @@ def summarise(rows: list[dict[str, Any]], variants: tuple[str, ...]) -> tuple[st
                             default=math.nan)
                 n_over = sum(r["steps_over_limit"] for r in sel)
                 n_free = sum(r["steps_out_of_contact"] for r in sel)
-                aggregate[f"{sensing}/{segment}/{variant}"] = {
+                aggregate.setdefault(controller, {})[f"{sensing}/{segment}/{variant}"] = {
                     "dissipated_j": diss, "energy_before_j": before, "ratio_max": ratio,
                     "steps_over_limit": n_over, "steps_out_of_contact": n_free}
                 cells.append(f"{_fmt(diss)} / {_fmt(before)} / {_fmt(ratio)} / "
@@ -196,12 +237,18 @@ def run(options: SuiteOptions) -> SuiteResult:
     if not options.quick:
         cases += [("hit", s, math.nan) for s in SEGMENTS]
     segment_points()  # once, before the workers fork
-    jobs = [(kind, segment, fraction, variant, sensing) for sensing in sensings
-            for kind, segment, fraction in cases for variant in variants]
-    rows = parallel_map(run_episode, jobs, max(1, options.workers), desc="energy_links")
+    others = [c for c in options.controllers_for("lwr4") if c.name != PAPER.name]
+    jobs = [(kind, segment, fraction, variant, sensing, controller) for sensing in sensings
+            for kind, segment, fraction in cases
+            for variant, controller in [*((v, PAPER) for v in variants),
+                                        *((c.name, c) for c in others)]]
+    done = run_jobs(run_episode, jobs, max(1, options.workers), desc="energy_links",
+                    suite="energy_links")
+    rows = done.ok()
     summary_md, aggregate = summarise(rows, variants)
     return SuiteResult(name="energy_links", rows=rows, summary_md=summary_md,
-                       data={"aggregate": aggregate, "variants": list(variants),
+                       data={"controllers": {n: {"aggregate": a} for n, a in aggregate.items()},
+                             "variants": list(variants),
                              "sensings": list(sensings),
                              "points_m": {f"{s}@{f}": p for (s, f), p in
                                           segment_points().items()}})
