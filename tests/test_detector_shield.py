@@ -11,6 +11,7 @@ from __future__ import annotations
 from typing import Any
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import pytest
 
@@ -78,6 +79,45 @@ def test_soft_push_is_a_collaboration_the_tool_yields_and_returns() -> None:
     # Soft return to where the interaction began (eq. 19's spring), then the task resumes.
     assert np.linalg.norm(release[-1]["flange"] - start["flange"]) < 0.01
     assert steps[-1]["mode"] == "task"
+
+
+def test_the_pushing_arm_stays_clear_of_the_robot_as_the_tool_gives_way() -> None:
+    """The soft push's plan keeps the forearm clear of the robot over the give (the plan is
+    re-made from where the person stands when the reach starts, on the robot at the
+    contact): only the palm touches the robot, on the tool, and the tool carries the push's
+    15 N on the plateau (within 10 %). Measured: forearm at least 60 mm from the robot
+    during the contact, 15.0 N (before: the forearm on link 5, 13.1 N at the tool)."""
+    env = DetectorShield(gym.make("phri_envs/KR5Collab-v0", scenario="soft_push"))
+    policy = paper_policy(env)
+    obs, _ = env.reset(seed=0)
+    base = env.unwrapped
+    model, data, runner = base.model, base.data, base.runner
+    person = runner._people[0]
+    forearm = [int(g) for g in person.handles.geom_ids
+               if int(model.geom_bodyid[g]) == person.handles.segment_body["forearm_right"]]
+    robot = runner._robot
+    fromto = np.zeros(6)
+    clearance, bodies, plateau = np.inf, set(), []
+    push = np.array([-1.0, 0.0, 0.0])
+    start = SoftPush.touching_at(4.0, duration_s=4.0, force_n=15.0, direction=tuple(push))
+    while True:
+        obs, _, terminated, truncated, _ = env.step(policy(obs))
+        reading = robot.contacts(data, person.ctx.is_human_geom, person.handles.hand_geom)
+        if reading.active:
+            bodies |= set(reading.bodies)
+            clearance = min(clearance, min(
+                mujoco.mj_geomDistance(model, data, f, int(g), 0.2, fromto)
+                for f in forearm for g in robot.geom_ids))
+            t = float(data.time)
+            # The plateau: 1 s after the touch's ramp to 1 s before the ramp down.
+            if start.nominal_contact_s + 1.0 < t < start.nominal_contact_s + 3.0:
+                plateau.append(float(reading.force_on_robot_n @ push))
+        if terminated or truncated:
+            break
+    env.close()
+    assert bodies == {"tool"}, bodies
+    assert clearance > 0.02, clearance
+    assert plateau and abs(np.mean(plateau) - 15.0) < 1.5, np.mean(plateau)
 
 
 def test_ee_hit_stops_the_robot_within_50_ms() -> None:

@@ -145,7 +145,11 @@ class KR5CollabEnv(PhriEnv):
         of the scenarios move); labels gain ``missed_target`` and ``plan_note``,
         ``episode_metrics`` gains ``behaviours_missed_target`` and
         ``behaviours_without_contact``; the ``random`` family's strikes by person 0 no
-        longer target link 6 (too little clearance for a strike).
+        longer target link 6 (too little clearance for a strike). A soft push keeps the
+        pushing arm clear of the robot over the tool's give (the admittance's rest offset,
+        ``RobotSpec.push_compliance_m_per_n``), and contacts are re-planned when the reach
+        starts from where the person then stands; a refusal raises ``InfeasibleError`` (a
+        ``ValueError``).
     """
 
     def __init__(

@@ -125,10 +125,6 @@ FORCE_INTEGRAL_GAIN_1_S = 2.0
 """Integral gain on the measured contact force error of a push or hold (1/s): the person
 feeling the force corrects it slowly."""
 
-REPLAN_STANCE_TOLERANCE_M = 0.15
-"""A plan re-made when the reach starts is taken only if its stance is this near where the
-person stands (m): the person does not step again."""
-
 SURFACE_ACCEL_FILTER_S = 0.03
 """Time constant of the filter on the pressed surface's acceleration (s), an estimate."""
 
@@ -607,7 +603,7 @@ def contact_request(spec: Behaviour) -> ContactRequest | None:
     the hand at a point: see ``feasibility.ContactPlanner.plan_point``)."""
     if isinstance(spec, SoftPush):
         return ContactRequest("push", "tool", spec.direction, spec.hand, PUSH_REACH_FRACTION,
-                              PUSH_STANDOFF_M, force_n=spec.force_n)
+                              PUSH_STANDOFF_M, force_n=spec.force_n, tool_yields=True)
     if isinstance(spec, Hit):
         approach = 0.5 * spec.speed_m_s * spec.ramp_s + STRIKE_CRUISE_M
         return ContactRequest("push" if spec.hold_s > 0.0 else "strike", spec.target,
@@ -940,25 +936,21 @@ class _ContactRuntime(BehaviourRuntime):
 
     def _replan(self, step: StepInput, horizon_s: float) -> None:
         """Re-plan the aim point, the hand's turn and the approach for the robot as it will
-        be at the contact (``horizon_s`` ahead, its joints at their velocities now), the
-        direction kept: when the reach starts (the robot moved during the walk) and, for a
-        strike, when the strike starts. The new plan is taken if its stance is where the
-        person stands (:data:`REPLAN_STANCE_TOLERANCE_M`), else the last plan stays."""
+        be at the contact (``horizon_s`` ahead, its joints at their velocities now), from
+        where the person stands now (they do not step again), the direction kept: when the
+        reach starts (the robot moved during the walk) and, for a strike, when the strike
+        starts. If no plan is possible from there, the last plan stays."""
         request = contact_request(self.spec)
         if self.plan is None or request is None or self.ctx.planner is None:
             return
         request = dataclasses.replace(request, direction=tuple(self.dir))
+        base, yaw = self.ctx.handles.base_pose(step.data)
         try:
             plan = self.ctx.planner.plan(step.data, self.ctx.handles, request,
-                                         horizon_s=horizon_s)
+                                         horizon_s=horizon_s, stance=(base, yaw))
         except InfeasibleError:
             return
-        base, _ = self.ctx.handles.base_pose(step.data)
-        if float(np.linalg.norm(np.array(plan.stance_m)[:2] - base[:2])) > \
-                REPLAN_STANCE_TOLERANCE_M:
-            return
-        self.plan = dataclasses.replace(plan, note=self.plan.note, stance_m=self.plan.stance_m,
-                                        stance_yaw_rad=self.plan.stance_yaw_rad)
+        self.plan = dataclasses.replace(plan, note=self.plan.note)
         self._aim_local = np.array(plan.aim_in_body_m, dtype=float)
         self.palm_quat = np.array(plan.hand_quat, dtype=float)
         # The touch point moves to the new aim (its velocity estimate is the robot's, kept).

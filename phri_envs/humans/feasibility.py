@@ -39,6 +39,12 @@ What a person can do (the model, each rule with its source or its status as an e
   the target body's (a strike); forearm and upper arm keep :data:`ARM_CLEARANCE_M` from the
   robot at the contact and at the start of the approach; the person's trunk and legs at the
   stance keep :data:`BODY_CLEARANCE_M`.
+- **Clear over the give.** A soft push moves the tool: the robot's collaboration controller
+  lets it give way along the push, ``force_n`` times ``RobotView.push_compliance_m_per_n``
+  at rest (the KR5's admittance, Mariotti et al. eq. 19: 50 mm at 15 N). The hand goes with
+  it, so forearm and upper arm keep :data:`ARM_CLEARANCE_M` from the robot displaced by the
+  give (its joints moved by the position Jacobian's pseudo-inverse times the give, the
+  admittance's own rule ``q_dot = J_p^# v``), at :data:`GIVE_FRACTIONS` of it.
 
 Moving robots. Feasibility is judged on the robot where it stands when it is checked: at the
 reset (the robot's start pose) for the scenario's validation, and again when the behaviour
@@ -84,6 +90,10 @@ off a round handle. Measured (``tests/test_humans_force_tracking.py``, the ``beh
 bench): held at 60 N and lost at 80 N on the KR5's 17.5 mm handle bar, held at 40 N and
 lost at 60 N on the LWR4's 25 mm tool cylinder; the bound keeps below both. A limit of the
 model, not of people (who grip)."""
+
+GIVE_FRACTIONS = (0.5, 1.0)
+"""Fractions of a soft push's give at which the arm's clearance is checked (module
+docstring)."""
 
 ARM_PUSH_FORCE_MAX_N = 110.0
 """Largest force one arm pushes, holds or braces with (N): Eastman Kodak Company, Ergonomic
@@ -245,6 +255,9 @@ class ContactRequest:
         across_link: try the fingers across the target link's long axis first (a strike on
             a link: the hand's narrow side along it keeps it off the neighbouring links).
         force_n: the force the hand presses with (a push or a hold), N; 0 for a strike.
+        tool_yields: a soft push: the robot lets the tool give way along the direction by
+            ``force_n * RobotView.push_compliance_m_per_n`` and the hand goes with it (the
+            arm is checked over that give; a hold presses on a robot that stands).
     """
 
     kind: str
@@ -255,6 +268,7 @@ class ContactRequest:
     approach_m: float
     across_link: bool = False
     force_n: float = 0.0
+    tool_yields: bool = False
 
 
 @dataclass(frozen=True)
@@ -343,6 +357,7 @@ class ContactPlanner:
     def plan(
         self, data: mujoco.MjData, handles: HumanHandles, request: ContactRequest,
         max_candidates: int | None = None, horizon_s: float = 0.0,
+        stance: tuple[FloatArray, float] | None = None,
     ) -> ContactPlan:
         """The plan of ``request`` for the robot as it is in ``data``, or as it will be
         ``horizon_s`` later if its joints keep their velocities (the robot at the contact).
@@ -354,6 +369,9 @@ class ContactPlanner:
         Args:
             max_candidates: stop after this many (None: all of them).
             horizon_s: how far ahead the robot's pose is extrapolated (s; 0: as it is).
+            stance: where the person stands (base position, heading), kept: only the aim
+                point and the hand's turn are chosen (a re-plan once the person has walked
+                in); None: the stance is chosen too (:func:`stance_for`).
 
         Raises:
             InfeasibleError: no stance, aim point or hand turn satisfies the module's rules; the
@@ -361,7 +379,7 @@ class ContactPlanner:
         """
         state = self._load_robot(data, horizon_s)
         best: _Candidate | None = None
-        for n, candidate in enumerate(self._candidates(state, handles, request)):
+        for n, candidate in enumerate(self._candidates(state, handles, request, stance)):
             if candidate.plan is not None:
                 return candidate.plan
             if best is None or candidate.score < best.score:
@@ -425,7 +443,8 @@ class ContactPlanner:
     # -- candidates ------------------------------------------------------------------------
 
     def _candidates(
-        self, data: mujoco.MjData, handles: HumanHandles, request: ContactRequest
+        self, data: mujoco.MjData, handles: HumanHandles, request: ContactRequest,
+        stance: tuple[FloatArray, float] | None = None,
     ) -> Iterator[_Candidate]:
         robot = self.robot
         robot.validate_target(request.target)
@@ -434,7 +453,9 @@ class ContactPlanner:
         bearing = horizontal(default_aim - base)
         bearing_yaw = base_yaw if bearing is None else math.atan2(bearing[1], bearing[0])
         given = None if request.direction is None else unit(request.direction)
-        for yaw, rank in self._headings(given, bearing_yaw):
+        headings = (self._headings(given, bearing_yaw) if stance is None
+                    else iter([(stance[1], 0)]))
+        for yaw, rank in headings:
             d = given if given is not None else heading(yaw)
             for aim in self._aim_points(data, request.target, d, default_aim):
                 depth = robot.surface_depth(data, request.target, aim, d)
@@ -443,7 +464,8 @@ class ContactPlanner:
                 palm_depth = handles.arms[request.side].palm_depth_m
                 touch = aim - d * (depth + palm_depth)
                 for quat in self._hand_turns(data, handles, request, d, yaw):
-                    yield self._evaluate(data, handles, request, d, yaw, rank, aim, touch, quat)
+                    yield self._evaluate(data, handles, request, d, yaw, rank, aim, touch, quat,
+                                         stance)
 
     def _headings(
         self, direction: FloatArray | None, bearing_yaw: float
@@ -529,6 +551,7 @@ class ContactPlanner:
         aim: FloatArray,
         touch: FloatArray,
         quat: FloatArray,
+        fixed_stance: tuple[FloatArray, float] | None = None,
     ) -> _Candidate:
         robot = self.robot
         side = request.side
@@ -544,9 +567,12 @@ class ContactPlanner:
         if first_geom not in target_geoms:
             return _Candidate(None, f"the hand meets {self._name(first_geom)} before "
                               f"{request.target!r}", 4.0 + 0.01 * rank)
-        stance, stance_yaw = stance_for(
-            handles, side, touch, heading(yaw), request.reach_fraction, robot.base_pos(data)
-        )
+        if fixed_stance is None:
+            stance, stance_yaw = stance_for(
+                handles, side, touch, heading(yaw), request.reach_fraction, robot.base_pos(data)
+            )
+        else:
+            stance, stance_yaw = np.asarray(fixed_stance[0], dtype=np.float64), fixed_stance[1]
         shoulder = handles.shoulder_for_base(side, stance, stance_yaw)
         reach = float(np.linalg.norm(touch - shoulder))
         if reach > arm.reach_m + REACH_TOLERANCE_M:
@@ -672,6 +698,11 @@ class ContactPlanner:
         blocked = self._arm_blocked(handles, side, shoulder, stance_yaw, touch, quat)
         if blocked:
             return _Candidate(None, blocked, 2.0 + 0.01 * rank)
+        if request.tool_yields:
+            blocked = self._give_blocked(handles, request, shoulder, stance_yaw, touch, quat,
+                                         direction)
+            if blocked:
+                return _Candidate(None, blocked, 1.95 + 0.01 * rank)
         note = ""
         if request.direction is None and rank > 0:
             note = (f"struck from heading {math.degrees(stance_yaw):.0f} deg, "
@@ -782,6 +813,40 @@ class ContactPlanner:
                 return (f"the {'forearm' if seg.startswith('forearm') else 'upper arm'} "
                         f"meets {self._name(geom)}")
         return ""
+
+    def _give_blocked(
+        self, handles: HumanHandles, request: ContactRequest, shoulder: FloatArray,
+        yaw: float, touch: FloatArray, hand_quat: FloatArray, direction: FloatArray,
+    ) -> str:
+        """Why forearm or upper arm meet the robot while the tool gives way along a soft
+        push (module docstring: the robot's joints moved by ``J_p^#`` times the give, the
+        hand with the tool; "" if they keep :data:`ARM_CLEARANCE_M`). The scratch state is
+        put back."""
+        give_m = request.force_n * self.robot.push_compliance_m_per_n
+        if give_m <= 0.0:
+            return ""
+        model, scratch = self.model, self._scratch
+        body = self.robot.target_body(request.target)
+        jacp = np.zeros((3, model.nv))
+        mujoco.mj_comPos(model, scratch)
+        mujoco.mj_jac(model, scratch, jacp, None, touch, body)
+        step = np.linalg.pinv(jacp[:, self._robot_dof]) @ direction
+        qpos = scratch.qpos[self._robot_qpos].copy()
+        reason = ""
+        for fraction in GIVE_FRACTIONS:
+            s = fraction * give_m
+            scratch.qpos[self._robot_qpos] = qpos + s * step
+            mujoco.mj_kinematics(model, scratch)
+            blocked = self._arm_blocked(handles, request.side, shoulder, yaw,
+                                        touch + s * direction, hand_quat)
+            if blocked:
+                reason = (f"{blocked} when the tool has given way {s * 1000:.0f} mm along the "
+                          f"push (of the {give_m * 1000:.0f} mm it yields at "
+                          f"{request.force_n:g} N)")
+                break
+        scratch.qpos[self._robot_qpos] = qpos
+        mujoco.mj_kinematics(model, scratch)
+        return reason
 
     def _reach_arm_blocked(
         self, handles: HumanHandles, side: str, shoulder: FloatArray, yaw: float,

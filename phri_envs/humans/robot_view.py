@@ -58,6 +58,8 @@ class RobotView:
         targets: valid hit targets: ``"tool"`` and ``"link1"`` ... ``"linkN"``.
         body_ids: body ids of the robot (base, links, payload).
         geom_ids: the robot's collision geoms.
+        push_compliance_m_per_n: how far the tool gives way along a person's push, per
+            newton (m/N; ``RobotSpec.push_compliance_m_per_n``, 0 without a spec).
     """
 
     def __init__(self, model: mujoco.MjModel, robot: str | RobotSpec | None = None) -> None:
@@ -71,6 +73,7 @@ class RobotView:
         self.n_links = n
         self.tool_body = spec.tool_body if spec is not None else "tool"
         grasp = spec.grasp_site if spec is not None else None
+        self.push_compliance_m_per_n = spec.push_compliance_m_per_n if spec is not None else 0.0
         self._grasp_site = (-1 if grasp is None
                             else mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, grasp))
         self.body_ids = np.array(robot_body_ids(model))

@@ -162,6 +162,12 @@ class RobotSpec:
             draws no soft pushes on this robot (its person 0 strikes instead), until the
             pushes' cone (toward the robot, up to 40 deg about the vertical, up to this tilt)
             has been checked against ``humans.feasibility`` for its tool.
+        push_compliance_m_per_n: how far the robot's collaboration controller lets the tool
+            give way along a person's push, per newton, at rest (m/N): the KR5's admittance
+            of Mariotti et al. eq. 19 settles at ``f / K_P,cart`` (``K_P,cart = 300 N/m``,
+            ``control.admittance.AdmittanceParams``); 0 (the default): the tool holds its
+            place. ``humans.feasibility`` keeps a push's arm clear of the robot over that
+            give.
         d_max_m: the distance beyond which the distance sensing sees nobody (the energy
             paper's d_max = 7 m, Sec. 4.3); None: no distance sensing.
         drive_gain_nm_per_a: the drives' joint torque per motor ampere k_m (the KR5: an
@@ -194,6 +200,7 @@ class RobotSpec:
     random_targets: Mapping[int, tuple[str, ...]] = field(
         default_factory=lambda: {0: ("tool",), 1: ("tool",)}, hash=False)
     random_push_tilt_max_deg: float | None = None
+    push_compliance_m_per_n: float = 0.0
     d_max_m: float | None = None
     drive_gain_nm_per_a: tuple[float, ...] | None = None
 
@@ -212,6 +219,9 @@ class RobotSpec:
         if tilt is not None and not 0.0 <= tilt < 90.0:
             raise ValueError(f"random_push_tilt_max_deg: must be in [0, 90), got "
                              f"{self.random_push_tilt_max_deg}")
+        if not 0.0 <= self.push_compliance_m_per_n < 0.1:
+            raise ValueError(f"push_compliance_m_per_n: must be in [0, 0.1) m/N, got "
+                             f"{self.push_compliance_m_per_n}")
         object.__setattr__(self, "scene_path", Path(self.scene_path))
         object.__setattr__(self, "robot_path", Path(self.robot_path))
         # A plain dict (a mappingproxy would not pickle): read it, do not change it.
@@ -410,6 +420,8 @@ KR5 = register_robot(RobotSpec(
     adversary_start_distance_m=1.0,
     random_targets={0: ("tool", "link5"), 1: ("tool", "link2", "link3", "link4")},
     random_push_tilt_max_deg=15.0,
+    # The admittance's rest offset under a push, 1 / K_P,cart (Mariotti et al. eq. 19).
+    push_compliance_m_per_n=1.0 / 300.0,
     # No public data (motor torque constant times gear ratio): estimates that put the
     # gravity load on A2 at home (13 N m) at about 0.5 A, the scale of Mariotti et al.
     # Table I's thresholds (docs/sources/kr5.md).
