@@ -148,8 +148,9 @@ class KR5CollabEnv(PhriEnv):
         longer target link 6 (too little clearance for a strike). A soft push keeps the
         pushing arm clear of the robot over the tool's give (the admittance's rest offset,
         ``RobotSpec.push_compliance_m_per_n``), and contacts are re-planned when the reach
-        starts from where the person then stands; a refusal raises ``InfeasibleError`` (a
-        ``ValueError``).
+        starts from where the person then stands; a strike re-planned as it starts goes over
+        to the new aim during its velocity ramp instead of in one step; a refusal raises
+        ``InfeasibleError`` (a ``ValueError``).
     """
 
     def __init__(

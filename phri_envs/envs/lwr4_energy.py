@@ -170,7 +170,10 @@ class LWR4EnergyEnv(PhriEnv):
         of the scenarios move); labels gain ``missed_target`` and ``plan_note``,
         ``episode_metrics`` gains ``behaviours_missed_target`` and
         ``behaviours_without_contact``; the ``random`` family's soft pushes are horizontal
-        (the short tool under the flange takes a palm only from the side).
+        (the short tool under the flange takes a palm only from the side). Contacts are
+        re-planned when the reach starts from where the person then stands; a strike
+        re-planned as it starts goes over to the new aim across its direction during its
+        velocity ramp (minimum jerk) instead of in one step.
     """
 
     def __init__(

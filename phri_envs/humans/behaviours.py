@@ -1349,9 +1349,22 @@ class _HitRuntime(_ContactRuntime):
         pos, vel = self.ctx.driver.last_goal(self.hand_seg)
         self.x0_along = float(np.dot(pos, self.dir))
         self.v0_along = float(np.dot(vel, self.dir))
+        # The re-plan may move the aim across the strike: the hand goes over from where its
+        # goal is to the new aim during the velocity ramp (minimum jerk), not in one step.
+        self.lateral0 = pos - self.x0_along * self.dir - self._lateral_aim(self.x0_along, 0.0)
         self.strike_t0 = step.t_s
         self.contact_t_s = math.nan
         self.integral_n = 0.0
+
+    def _lateral_aim(self, along: float, dt_s: float) -> FloatArray:
+        """Across the strike direction, where the target will be at the contact (lead) for a
+        hand ``along`` the direction now (world, m)."""
+        assert isinstance(self.spec, Hit)
+        u = self.touch_vel
+        remaining = float(np.dot(self.touch, self.dir)) - along
+        closing = max(self.spec.speed_m_s - float(np.dot(u, self.dir)), 0.2)
+        aim = self.touch + u * (max(remaining, 0.0) / closing + dt_s)
+        return aim - float(np.dot(aim, self.dir)) * self.dir
 
     def _contact_phase(self, step: StepInput, base: FloatArray, yaw: float) -> None:
         assert isinstance(self.spec, Hit)
@@ -1395,13 +1408,12 @@ class _HitRuntime(_ContactRuntime):
         dv = V - self.v0_along
         v_along = self.v0_along + dv * profiles.min_jerk(t / ramp)[0]
         along = self.x0_along + self.v0_along * t + dv * ramp * profiles.min_jerk_integral(t / ramp)
-        # Aim across the strike at where the target will be at contact (lead).
+        # Aim across the strike at where the target will be at contact (lead), from where
+        # the hand's goal was when the strike started (blended out over the ramp).
         u = self.touch_vel
-        remaining = float(np.dot(self.touch, self.dir)) - along
-        closing = max(V - float(np.dot(u, self.dir)), 0.2)
-        aim = self.touch + u * (max(remaining, 0.0) / closing + dt)
-        lateral = aim - float(np.dot(aim, self.dir)) * self.dir
-        u_lat = u - float(np.dot(u, self.dir)) * self.dir
+        blend, blend_rate, _ = profiles.min_jerk(t / ramp)
+        lateral = self._lateral_aim(along, dt) + (1.0 - blend) * self.lateral0
+        u_lat = u - float(np.dot(u, self.dir)) * self.dir - (blend_rate / ramp) * self.lateral0
         command = HandCommand(
             lateral + along * self.dir,
             u_lat + v_along * self.dir,
