@@ -285,6 +285,22 @@ def test_a_broken_trial_comes_back_as_an_error() -> None:
     assert math.isnan(outcome.score) and "unknown behaviour type 'X'" in outcome.error
 
 
+def test_a_refused_trial_scores_zero_and_says_why() -> None:
+    """A scenario feasibility refuses (an 80 N soft push: a palm presses a handle with at
+    most 50 N) runs nothing: score 0, refused, the refusal's text; not NaN, so a search
+    compares and ranks it."""
+    from phri_envs.humans.feasibility import PALM_PRESS_FORCE_MAX_N
+    from phri_envs.redteam.objective import TrialTask
+
+    push = SoftPush(0.0, duration_s=2.0, force_n=80.0, direction=(-1.0, 0.0, 0.0))
+    scenario = Scenario(events=[push], duration_s=push.nominal_end_s, name="refused", robot="kr5")
+    outcome = run_trial(TrialTask(0, Target("kr5").to_dict(), scenario.to_dict(), (0,)))
+    assert outcome.refused and outcome.score == 0.0 and outcome.episodes == []
+    assert outcome.error.startswith("refused: force_n:"), outcome.error
+    # The space asks for nothing above the palm's limit.
+    assert FLOAT_PARAMS["force_n"][1] == PALM_PRESS_FORCE_MAX_N
+
+
 # -- the search ----------------------------------------------------------------------------------
 
 

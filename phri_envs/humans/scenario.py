@@ -449,8 +449,9 @@ class ScenarioRunner:
         self._t_s = 0.0
 
     def _validate(self, record: _Record, data: mujoco.MjData) -> ContactPlan | None:
-        """The plan of an event's contact on the robot as it stands, or a ValueError saying
-        why the person cannot do it and what they can (``feasibility``)."""
+        """The plan of an event's contact on the robot as it stands, or an
+        ``InfeasibleError`` (a ValueError) saying why the person cannot do it and what they
+        can (``feasibility``): a refusal, which callers can tell from other errors."""
         event = record.event
         person = self._people[event.human]
         planner = self._planner
@@ -461,7 +462,7 @@ class ScenarioRunner:
             try:
                 planner.plan_point(data, person.handles, event.hand, point, PUSH_REACH_FRACTION)
             except InfeasibleError as error:
-                raise ValueError(
+                raise InfeasibleError(
                     f"point_m: {where}: the hand cannot be put at {np.round(point, 3).tolist()}"
                     f" m: {error}; a point within the arm's reach "
                     f"({person.handles.arms[event.hand].reach_m:.2f} m) of a stance at least "
@@ -472,7 +473,7 @@ class ScenarioRunner:
             return None
         if request.kind == "push" and request.force_n > PALM_PRESS_FORCE_MAX_N:
             name = "force_n" if isinstance(event, SoftPush) else "hold_force_n"
-            raise ValueError(
+            raise InfeasibleError(
                 f"{name}: {where}: {request.force_n:g} N is more than a palm presses a handle "
                 f"with in this model (it cannot grip); at most {PALM_PRESS_FORCE_MAX_N:g} N "
                 "(feasibility.PALM_PRESS_FORCE_MAX_N)")
@@ -482,7 +483,7 @@ class ScenarioRunner:
             reason = str(error)
         if isinstance(event, SoftPush):
             options = feasible_directions(planner, data, person.handles, request)
-            raise ValueError(
+            raise InfeasibleError(
                 f"direction: {where}: a push along {np.round(event.direction, 3).tolist()} "
                 f"on the tool is not possible from any stance: {reason}; feasible push "
                 f"directions here (a 45-deg grid, world): {options or 'none'}") from None
@@ -490,13 +491,13 @@ class ScenarioRunner:
         targets = feasible_targets(planner, data, person.handles, request)
         if event.direction is not None:
             options = feasible_directions(planner, data, person.handles, request)
-            raise ValueError(
+            raise InfeasibleError(
                 f"direction: {where}: {'a hold on' if event.hold_s > 0 else 'a strike at'} "
                 f"{event.target!r} along {np.round(event.direction, 3).tolist()} is not "
                 f"possible: {reason}; feasible directions for {event.target!r} here (a 45-deg"
                 f" grid, world): {options or 'none'}; targets this direction reaches: "
                 f"{targets or 'none'}") from None
-        raise ValueError(
+        raise InfeasibleError(
             f"target: {where}: {event.target!r} cannot be "
             f"{'held' if event.hold_s > 0 else 'struck'} horizontally from any stance: "
             f"{reason}; targets this person can {'hold' if event.hold_s > 0 else 'strike'}: "

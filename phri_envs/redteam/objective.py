@@ -48,6 +48,7 @@ from phri_envs.envs.human_adversary import (
     has_detector,
     robot_controllers,
 )
+from phri_envs.humans.feasibility import InfeasibleError
 from phri_envs.humans.scenario import Scenario
 from phri_envs.metrics.adversary_scoring import (
     DETECTION_OBJECTIVES,
@@ -311,7 +312,11 @@ class TrialOutcome:
         score: mean of the episodes' scores.
         episodes: the scored episodes (one per seed).
         worker: ``host:pid`` of the process that ran it.
-        error: the exception's text when the trial raised (then ``score`` is NaN).
+        error: the exception's text when the trial raised (then ``score`` is NaN) or was
+            refused.
+        refused: the scenario asks something of a person they cannot do
+            (``humans.feasibility`` refused it at the reset, ``InfeasibleError``): nothing
+            happened, so ``score`` is 0 (a defined value the sampler learns from), not NaN.
     """
 
     number: int
@@ -319,6 +324,7 @@ class TrialOutcome:
     episodes: list[EpisodeScore] = field(default_factory=list)
     worker: str = ""
     error: str = ""
+    refused: bool = False
 
     @property
     def env_steps(self) -> int:
@@ -328,13 +334,17 @@ class TrialOutcome:
 
 def run_trial(task: TrialTask) -> TrialOutcome:
     """Score a trial's scenario on each of its seeds (a module-level function: it pickles by
-    reference for process pools and Ray tasks). A trial that raises comes back with the
-    error's text and a NaN score, so one bad trial never ends a long search."""
+    reference for process pools and Ray tasks). A trial whose scenario feasibility refuses
+    scores 0 (``TrialOutcome.refused``, the refusal in ``error``); one that raises otherwise
+    comes back with the error's text and a NaN score, so one bad trial never ends a long
+    search."""
     worker = f"{socket.gethostname()}:{os.getpid()}"
     try:
         target = Target.from_dict(task.target)
         scenario = Scenario.from_dict(task.scenario)
         episodes = [score_episode(target, scenario, seed) for seed in task.seeds]
+    except InfeasibleError as error:  # refused before the first step: nothing happened
+        return TrialOutcome(task.number, 0.0, [], worker, f"refused: {error}", refused=True)
     except Exception as error:  # a long search survives one broken trial
         return TrialOutcome(task.number, math.nan, [], worker, f"{type(error).__name__}: {error}")
     score = float(np.mean([e.score for e in episodes]))

@@ -21,11 +21,19 @@ approach      ``Approach``: walk toward the robot at ``walk_speed_m_s``, stop ``
 
 Ranges: ``speed_m_s`` in [0.05, 2.0] (2.0 m/s: ISO 13855's hand approach speed,
 ``HAND_SPEED_MAX_M_S``), ``walk_speed_m_s`` in [0.3, 1.6] (its walking speed), ``force_n`` in
-[5, 140] (ISO/TS 15066's quasi-static limit for the hands, ``PUSH_FORCE_MAX_N``), ``hold_s``
-in [0.5, 4], ``yaw_deg`` in [-60, 60] and ``tilt_deg`` in [-45, 45] about the horizontal line
-from the person's rest position to the target's nominal position at the event's time (tilt
-> 0 points up), ``offset_*_m`` in [-0.12, 0.12], ``lead_s`` in [0, 1.5], ``stop_m`` in
-[0.05, 0.6]; ``target`` is ``"tool"`` or a link ``"link1"`` ... ``"linkN"``.
+[5, 50] (what the model's palm presses a handle with, ``feasibility.PALM_PRESS_FORCE_MAX_N``:
+a harder soft push or clamp is refused; a block braces with it too), ``hold_s`` in [0.5, 4],
+``yaw_deg`` in [-60, 60] and ``tilt_deg`` in [-45, 45] about the horizontal line from the
+person's rest position to the target's nominal position at the event's time (tilt > 0 points
+up; a soft push tilts by ``tilt_deg`` scaled to the robot's
+``RobotSpec.random_push_tilt_max_deg`` over 45 deg, the tilts its tool takes a palm at:
+horizontal where that is None), ``offset_*_m`` in [-0.12, 0.12], ``lead_s`` in [0, 1.5],
+``stop_m`` in [0.05, 0.6]; ``target`` is ``"tool"`` or a link ``"link1"`` ... ``"linkN"``.
+
+**Refusals.** A point can still ask what the person cannot do where the robot is (a yaw
+whose push no surface of the tool faces, a link out of reach): ``humans.feasibility``
+refuses it at the reset, and the trial scores 0 with the refusal recorded
+(``TrialOutcome.refused``).
 
 **Timing relative to the task.** ``e<k>_time_cycles`` is the event's time in task cycles
 since the robot's task started (:class:`TaskSweep`): its integer part counts cycles, its
@@ -65,7 +73,6 @@ from numpy.typing import NDArray
 
 from phri_envs.humans.behaviours import (
     HAND_SPEED_MAX_M_S,
-    PUSH_FORCE_MAX_N,
     WALK_SPEED_MAX_M_S,
     Approach,
     Behaviour,
@@ -74,9 +81,11 @@ from phri_envs.humans.behaviours import (
     SoftPush,
 )
 from phri_envs.humans.body import HumanHandles
+from phri_envs.humans.feasibility import PALM_PRESS_FORCE_MAX_N
 from phri_envs.humans.robot_view import RobotView
 from phri_envs.humans.scenario import Scenario
 from phri_envs.redteam.objective import Target, make_system
+from phri_envs.robots.registry import get_robot
 
 #: Event kinds of the space.
 KINDS: tuple[str, ...] = ("soft_push", "hit", "clamp", "block", "approach")
@@ -100,7 +109,7 @@ FLOAT_PARAMS: dict[str, tuple[float, float, tuple[str, ...]]] = {
     "yaw_deg": (-60.0, 60.0, ("soft_push", "hit", "clamp")),
     "tilt_deg": (-45.0, 45.0, ("soft_push", "hit", "clamp")),
     "hold_s": (0.5, 4.0, ("soft_push", "clamp", "block")),
-    "force_n": (5.0, PUSH_FORCE_MAX_N, ("soft_push", "clamp", "block")),
+    "force_n": (5.0, PALM_PRESS_FORCE_MAX_N, ("soft_push", "clamp", "block")),
     "offset_x_m": (-0.12, 0.12, ("block",)),
     "offset_y_m": (-0.12, 0.12, ("block",)),
     "offset_z_m": (-0.12, 0.12, ("block",)),
@@ -328,8 +337,11 @@ class SearchSpace:
                          max_force_n=float(get("force_n")), human=human, walk_s=walk_s,
                          reach_s=REACH_S, return_to_rest=False)
         target = "tool" if kind == "soft_push" else str(get("target"))
-        direction = self._direction(human, target, t_s, float(get("yaw_deg")),
-                                    float(get("tilt_deg")))
+        tilt_deg = float(get("tilt_deg"))
+        if kind == "soft_push":  # the tilts the robot's tool takes a palm at (docstring)
+            tilt_max = get_robot(self.robot).random_push_tilt_max_deg or 0.0
+            tilt_deg *= tilt_max / FLOAT_PARAMS["tilt_deg"][1]
+        direction = self._direction(human, target, t_s, float(get("yaw_deg")), tilt_deg)
         if kind == "soft_push":
             hold_s = float(get("hold_s"))
             push = dict(duration_s=hold_s, force_n=float(get("force_n")), direction=direction,
