@@ -38,6 +38,7 @@ nav:
       - envs/lwr4humanadversary-v0.md
       - Rendering: rendering.md
   - Metrics: metrics.md
+  - Scripted humans: humans.md
   - Shields around your policy: shields.md
   - Where the detectors fail: detection_map.md
   - Reproductions: reproductions.md
@@ -66,6 +67,7 @@ nav:
       - reference/detector_shield.md
       - reference/energy_shield.md
       - reference/scenarios.md
+      - reference/feasibility.md
       - reference/phri_bench.md
       - reference/substeps.md
       - reference/limb_springs.md

@@ -7,6 +7,7 @@ type, and the safety signals self-consistent (``cost`` >= 0 and the sum of its t
 from __future__ import annotations
 
 import math
+import re
 
 import gymnasium as gym
 import numpy as np
@@ -24,7 +25,8 @@ FAST = settings(max_examples=6, deadline=None, derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.too_slow])
 
 INFO_TYPES: dict[str, type | tuple[type, ...]] = {
-    "contact_active": bool, "contact_intent": str, "contact_region": str,
+    "contact_active": bool, "contact_in_step": bool, "contact_intent": str,
+    "contact_region": str,
     "contact_robot_body": str, "contact_force_n": float, "impact": bool,
     "impact_force_n": float, "dissipated_energy_j": float, "kinetic_energy_j": float,
     "potential_energy_j": float, "human_distance_m": float, "iso_force_ratio": float,
@@ -135,7 +137,14 @@ def _scenario_run(env_id: str, robot: str, event: SoftPush | Hit | Approach, see
     """The event's scenario under random actions to 0.5 s after its nominal contact."""
     scenario = Scenario(events=[event], duration_s=event.nominal_end_s + 0.5, name="drawn",
                         robot=robot)
-    env = gym.make(env_id, scenario=scenario)
+    try:
+        env = gym.make(env_id, scenario=scenario)
+    except ValueError as error:
+        # What the person cannot do is refused at make, naming the argument
+        # (humans.feasibility), never silently changed.
+        assert re.match(r"^(direction|force_n|hold_force_n|target): events\[0\] ",
+                        str(error)), error
+        return
     obs, _ = env.reset(seed=seed)
     contact_s = event.nominal_contact_s
     until_s = event.nominal_end_s if contact_s is None else min(contact_s + 0.5,

@@ -35,6 +35,7 @@ REFERENCE_MODULES: tuple[tuple[str, str], ...] = (
     ("detector_shield", "phri_envs.shields.detector_shield"),
     ("energy_shield", "phri_envs.shields.energy_shield"),
     ("scenarios", "phri_envs.humans.scenarios"),
+    ("feasibility", "phri_envs.humans.feasibility"),
     ("phri_bench", "phri_envs.bench.cli"),
     ("substeps", "phri_envs.sim.substeps"),
     ("limb_springs", "phri_envs.sim.limb_springs"),

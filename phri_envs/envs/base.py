@@ -80,6 +80,8 @@ class PhriEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         if scenario is not None:
             # Validate the name and the events against this model now (fail at make: an
             # unknown target or person); random scenarios are drawn per reset.
+            # The robot at its start pose, as at every reset (feasibility is judged there).
+            self.world.reset()
             probe = ScenarioRunner(
                 make_scenario(scenario, self.robot_spec.name, np.random.default_rng(0)),
                 robot=self.robot_spec)
@@ -125,10 +127,10 @@ class PhriEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
                                           self.streams["scenario"])
             self.runner = ScenarioRunner(self.scenario, robot=self.robot_spec)
             self.runner.reset(self.model, self.data, self.streams["scenario"])
-            intent = self.runner.contact_intent
+            intent, behaviours = self.runner.contact_intent, self.runner.behaviour_summary
         else:
-            self.scenario, self.runner, intent = None, None, None
-        self.metrics.reset(self.model, self.data, intent_of=intent)
+            self.scenario, self.runner, intent, behaviours = None, None, None, None
+        self.metrics.reset(self.model, self.data, intent_of=intent, behaviours=behaviours)
 
     def _place_humans(self, options: dict[str, Any] | None) -> None:
         if not options:
@@ -188,6 +190,14 @@ class PhriEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         if self.render_mode == "human":
             self.render()
         return truncated
+
+    def _reset_info(self) -> dict[str, Any]:
+        """The safety part of ``reset``'s info: the keys and types of a step's (no contact
+        yet, the distance of the state as it is, a trustworthy simulation)."""
+        info = self.metrics.reset_info(self.model, self.data)
+        info["sim_unstable"] = False
+        info["sim_unstable_reason"] = ""
+        return info
 
     def physics_trouble(self) -> str | None:
         """Why the simulation can no longer be trusted, or None.

@@ -260,8 +260,9 @@ class HumanAdversaryEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     ``robot="paper_supervisor"`` has one.
 
     ## Info
-    Every key of the robot env and its shield (the safety keys of ``docs/metrics.md``,
-    ``detection``, ``supervisor_mode``, ``shield_active``, ...), plus:
+    In every step's info and in ``reset``'s: every key of the robot env and its shield (the
+    safety keys of ``docs/metrics.md``, ``detection``, ``supervisor_mode``, ``shield_active``,
+    ...), plus:
     - ``reward_<objective>``, ``reward_effort``, ``reward_time``: the reward's terms.
     - ``score_missed_detection``, ``score_false_alarm``, ``score_impact_energy``,
       ``score_iso_violation``: every objective's score settled this step (the reward uses one).
@@ -326,7 +327,10 @@ class HumanAdversaryEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
       carries ``human_point_m``, ``human_point_valid``; the documentation is the class's;
       the robot env's one-call physics, recorded 1 kHz ground truth and human limb springs
       (the robot envs' v1); vector envs through ``gymnasium.make_vec``; the ``controller``
-      argument (a ``phri-bench`` controller plug-in as the robot side).
+      argument (a ``phri-bench`` controller plug-in as the robot side);
+      ``reset``'s info carries every key of a step's info (the robot side's reset info,
+      reward terms and scores 0), where it was empty; the info key ``contact_in_step``
+      beside ``contact_active``.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 30}
@@ -451,14 +455,40 @@ class HumanAdversaryEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.intent.reset()
         base = np.array([self.start_distance_m, 0.0, 0.0])
         # The person stands at the start before the robot side first senses the scene.
-        self.robot.reset(seed=int(self.np_random.integers(2**31 - 1)),
-                         options={"human_base_xy_m": {_AGENT: base[:2]}})
+        info = self.robot.reset(seed=int(self.np_random.integers(2**31 - 1)),
+                                options={"human_base_xy_m": {_AGENT: base[:2]}})
         self.hand.reset(self.data, base_pos_m=base)
         self.scorer.reset()
         self._onset_speed_m_s = {}
         self._n_steps = 0
         self._hand_distance_m = self.hand_robot_distance_m()
-        return self._obs(), {}
+        # The keys and types of a step's info: the robot side's reset info, no reward yet.
+        terms = dict.fromkeys(self._reward_terms(), 0.0)
+        info = self._adversary_info(dict(info), terms, dict.fromkeys(OBJECTIVES, 0.0),
+                                    np.zeros(self.action_space.shape), None)
+        return self._obs(), info
+
+    def _reward_terms(self) -> tuple[str, ...]:
+        """Names of the reward's terms (``info["reward_<term>"]``)."""
+        names = (self.objective, "effort", "time")
+        return (*names, "approach") if self.approach_shaping_per_m > 0.0 else names
+
+    def _adversary_info(self, info: dict[str, Any], terms: dict[str, float],
+                        scores: dict[str, float], applied: np.ndarray,
+                        action: np.ndarray | None) -> dict[str, Any]:
+        """The robot side's ``info`` as this env reports it, with the reward terms, the
+        scores and the hand command (``action`` None: nothing was commanded yet)."""
+        if "reward_tracking" in info:  # the robot's own reward, not a term of this one
+            info["robot_reward_tracking"] = info.pop("reward_tracking")
+        for key, value in _NAN_STANDS_FOR.items():
+            if key in info and math.isnan(info[key]):
+                info[key] = value
+        info.update({f"reward_{k}": float(v) for k, v in terms.items()})
+        info.update({f"score_{k}": float(v) for k, v in scores.items()})
+        info["hand_speed_m_s"] = float(np.linalg.norm(applied[:3]))
+        info["hand_command_clipped"] = bool(
+            action is not None and np.any(np.abs(applied - action) > 1e-12))
+        return info
 
     def step(
         self, action: np.ndarray
@@ -468,11 +498,6 @@ class HumanAdversaryEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         applied = self.hand.apply(self.data, a)
         self.intent.before_step(self.data)
         robot_done, info = self.robot.step()
-        if "reward_tracking" in info:  # the robot's own reward, not a term of this one
-            info["robot_reward_tracking"] = info.pop("reward_tracking")
-        for key, value in _NAN_STANDS_FOR.items():
-            if key in info and math.isnan(info[key]):
-                info[key] = value
         self._n_steps += 1
         for event in info.get("contact_events_started", ()):
             self._onset_speed_m_s[int(event["event_id"])] = self.intent.speed_m_s
@@ -493,10 +518,7 @@ class HumanAdversaryEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             terms["approach"] = self.approach_shaping_per_m * (
                 self._hand_distance_m - self.approach_shaping_discount * distance)
             self._hand_distance_m = distance
-        info.update({f"reward_{k}": float(v) for k, v in terms.items()})
-        info.update({f"score_{k}": float(v) for k, v in scores.items()})
-        info["hand_speed_m_s"] = float(np.linalg.norm(applied[:3]))
-        info["hand_command_clipped"] = bool(np.any(np.abs(applied - a) > 1e-12))
+        info = self._adversary_info(info, terms, scores, applied, a)
         if truncated:
             summary = dict(info.get("episode_metrics") or self.robot.env.metrics.episode_metrics())
             summary["adversary"] = {

@@ -69,15 +69,16 @@ class KR5CollabEnv(PhriEnv):
     ``-||p_flange - task_target||`` (m), also in ``info["reward_tracking"]``.
 
     ## Info
+    Every key below is in every step's info and in ``reset``'s (with no contact yet):
     - ``reward_tracking``: the reward's one term.
     - ``command_clipped`` (bool), ``command_clipped_joints`` (6 bools): the action exceeded the
       speed limits and was clipped.
     - ``task_time_s``: the task clock (s of path completed).
-    - the ground-truth safety keys of ``docs/metrics.md`` (``contact_active``, ``contact_intent``,
-      ``contact_region``, ``contact_robot_body``, ``contact_force_n``, ``impact``,
-      ``impact_force_n``, ``dissipated_energy_j``, ``kinetic_energy_j``,
-      ``kinetic_energy_limit_ratio``, ``potential_energy_j``, ``human_distance_m``,
-      ``iso_force_ratio``, ``iso_violation``, ``cost`` and its terms
+    - the ground-truth safety keys of ``docs/metrics.md`` (``contact_active``,
+      ``contact_in_step``, ``contact_intent``, ``contact_region``, ``contact_robot_body``,
+      ``contact_force_n``, ``impact``, ``impact_force_n``, ``dissipated_energy_j``,
+      ``kinetic_energy_j``, ``kinetic_energy_limit_ratio``, ``potential_energy_j``,
+      ``human_distance_m``, ``iso_force_ratio``, ``iso_violation``, ``cost`` and its terms
       ``cost_iso_violation``, ``cost_impact_force``, ``cost_impact_energy``),
       ``contact_events_started``, and on the last step ``episode_metrics``: definitions in
       ``phri_envs.metrics.safety_info``.
@@ -137,6 +138,26 @@ class KR5CollabEnv(PhriEnv):
         one (the default) the shield and its figures are the paper's. The env itself, its
         spaces and info keys are unchanged; ``phri-bench --suite detection_map`` maps where
         each detector fails.
+      - ``reset``'s info carries every key of a step's info (the safety keys with no
+        contact: False, "none", 0, the initial distance; ``reward_tracking``,
+        ``command_clipped``, ``task_time_s``, ``sim_unstable``), where it was empty; the
+        info key ``contact_in_step`` (a contact at any physics step of the step) beside
+        ``contact_active`` (at its last one).
+      - scripted humans are planned before the episode (``phri_envs.humans.feasibility``): a
+        behaviour the person cannot carry out is refused with a ``ValueError`` at
+        ``gym.make`` / ``reset`` naming the event, the argument and what is possible
+        (``force_n`` and ``hold_force_n`` at most 110 N on construction, a palm presses a
+        handle with at most 50 N); pushes deliver ``force_n`` along ``direction`` within
+        10 % in every feasible direction (planned aim point and hand turn: contact figures
+        of the scenarios move); labels gain ``missed_target`` and ``plan_note``,
+        ``episode_metrics`` gains ``behaviours_missed_target`` and
+        ``behaviours_without_contact``; the ``random`` family's strikes by person 0 no
+        longer target link 6 (too little clearance for a strike). A soft push keeps the
+        pushing arm clear of the robot over the tool's give (the admittance's rest offset,
+        ``RobotSpec.push_compliance_m_per_n``), and contacts are re-planned when the reach
+        starts from where the person then stands; a strike re-planned as it starts goes over
+        to the new aim during its velocity ramp instead of in one step; a refusal raises
+        ``InfeasibleError`` (a ``ValueError``).
     """
 
     def __init__(
@@ -190,7 +211,15 @@ class KR5CollabEnv(PhriEnv):
         self.task_time_s = 0.0
         self._clock_rate = 1.0
         self._target = self.task_path.sample(0.0)[0]
-        return self._obs(), {}
+        error_m = float(np.linalg.norm(self.data.site_xpos[self._flange_site] - self._target))
+        info = {
+            "reward_tracking": -error_m,
+            "command_clipped": False,
+            "command_clipped_joints": np.zeros(6, dtype=bool),
+            "task_time_s": self.task_time_s,
+            **self._reset_info(),
+        }
+        return self._obs(), info
 
     def step(
         self, action: np.ndarray

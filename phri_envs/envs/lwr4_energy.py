@@ -91,6 +91,7 @@ class LWR4EnergyEnv(PhriEnv):
     ``-||p_flange - task_target||`` (m), also in ``info["reward_tracking"]``.
 
     ## Info
+    Every key below is in every step's info and in ``reset``'s (with no contact yet):
     - ``reward_tracking``: the reward's one term.
     - ``command_clipped`` (bool), ``command_clipped_joints`` (7 bools): torques beyond the limits.
     - ``speed_limit_exceeded`` (bool): a joint moves faster than the LWR4's speed limit.
@@ -154,6 +155,25 @@ class LWR4EnergyEnv(PhriEnv):
         every robot segment and its nearby human parts (it was the end effector's toward the
         nearest point) and ``info["kinetic_energy_limit_ratio"]`` is new; EnergyShield bounds
         every segment by default (``EnergyQPParams.segments="all"``).
+      - ``reset``'s info carries every key of a step's info (the safety keys with no
+        contact: False, "none", 0, the initial distance; ``reward_tracking``,
+        ``command_clipped``, ``speed_limit_exceeded``, ``distance_sensing_status``,
+        ``sim_unstable``), where it held only ``sensed_human_point_m``; the info key
+        ``contact_in_step`` (a contact at any physics step of the step) beside
+        ``contact_active`` (at its last one).
+      - scripted humans are planned before the episode (``phri_envs.humans.feasibility``): a
+        behaviour the person cannot carry out is refused with a ``ValueError`` at
+        ``gym.make`` / ``reset`` naming the event, the argument and what is possible
+        (``force_n`` and ``hold_force_n`` at most 110 N on construction, a palm presses a
+        handle with at most 50 N); pushes deliver ``force_n`` along ``direction`` within
+        10 % in every feasible direction (planned aim point and hand turn: contact figures
+        of the scenarios move); labels gain ``missed_target`` and ``plan_note``,
+        ``episode_metrics`` gains ``behaviours_missed_target`` and
+        ``behaviours_without_contact``; the ``random`` family's soft pushes are horizontal
+        (the short tool under the flange takes a palm only from the side). Contacts are
+        re-planned when the reach starts from where the person then stands; a strike
+        re-planned as it starts goes over to the new aim across its direction during its
+        velocity ramp (minimum jerk) instead of in one step.
     """
 
     def __init__(
@@ -272,7 +292,17 @@ class LWR4EnergyEnv(PhriEnv):
             self.sensing.reset(rng=self.streams["sensing"])
         self._target, self._target_vel, self._target_acc = self.task_target(0.0)
         self._sense()
-        return self._obs(), {"sensed_human_point_m": self._point_info()}
+        info = {
+            "reward_tracking": -float(np.linalg.norm(self.robot.readings.flange_pos_m
+                                                     - self._target)),
+            "command_clipped": False,
+            "command_clipped_joints": np.zeros(7, dtype=bool),
+            "speed_limit_exceeded": False,
+            "distance_sensing_status": self._distance[2],
+            "sensed_human_point_m": self._point_info(),
+            **self._reset_info(),
+        }
+        return self._obs(), info
 
     def step(
         self, action: np.ndarray

@@ -32,6 +32,7 @@ class ContactReading:
         force_on_robot_n: the summed force the person applies to the robot (world, N).
         hand_active: whether each hand (by side) touches the robot.
         bodies: names of the robot bodies touched.
+        human_geoms: the person's geoms that touch the robot.
     """
 
     active: bool = False
@@ -40,6 +41,7 @@ class ContactReading:
         default_factory=lambda: {"left": False, "right": False}, hash=False
     )
     bodies: frozenset[str] = frozenset()
+    human_geoms: frozenset[int] = frozenset()
 
 
 class RobotView:
@@ -56,6 +58,8 @@ class RobotView:
         targets: valid hit targets: ``"tool"`` and ``"link1"`` ... ``"linkN"``.
         body_ids: body ids of the robot (base, links, payload).
         geom_ids: the robot's collision geoms.
+        push_compliance_m_per_n: how far the tool gives way along a person's push, per
+            newton (m/N; ``RobotSpec.push_compliance_m_per_n``, 0 without a spec).
     """
 
     def __init__(self, model: mujoco.MjModel, robot: str | RobotSpec | None = None) -> None:
@@ -69,6 +73,7 @@ class RobotView:
         self.n_links = n
         self.tool_body = spec.tool_body if spec is not None else "tool"
         grasp = spec.grasp_site if spec is not None else None
+        self.push_compliance_m_per_n = spec.push_compliance_m_per_n if spec is not None else 0.0
         self._grasp_site = (-1 if grasp is None
                             else mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, grasp))
         self.body_ids = np.array(robot_body_ids(model))
@@ -92,6 +97,11 @@ class RobotView:
             tool = _body_id(self.model, self.tool_body)
             return tool if tool >= 0 else _body_id(self.model, f"link{self.n_links}")
         return _body_id(self.model, target)
+
+    def target_body(self, target: str) -> int:
+        """Body id of a target (the tool, or the last link of a robot without one)."""
+        self.validate_target(target)
+        return self._target_body(target)
 
     def validate_target(self, target: str) -> None:
         """Raise ValueError unless ``target`` names a part of this robot."""
@@ -250,6 +260,7 @@ class RobotView:
         total = np.zeros(3)
         hands = {side: False for side in hand_geoms}
         bodies: set[str] = set()
+        geoms: set[int] = set()
         frames = data.contact.frame
         for i in idx:
             mujoco.mj_contactForce(self.model, data, int(i), self._wrench)
@@ -261,12 +272,14 @@ class RobotView:
             else:  # the person is geom2: the robot gets the reaction
                 total -= f_on_geom2
                 human_geom, robot_geom = int(g2[i]), int(g1[i])
+            geoms.add(human_geom)
             for side, g in hand_geoms.items():
                 if human_geom == g:
                     hands[side] = True
             bodies.add(self.model.body(int(self.model.geom_bodyid[robot_geom])).name)
         return ContactReading(
-            active=True, force_on_robot_n=total, hand_active=hands, bodies=frozenset(bodies)
+            active=True, force_on_robot_n=total, hand_active=hands, bodies=frozenset(bodies),
+            human_geoms=frozenset(geoms),
         )
 
 

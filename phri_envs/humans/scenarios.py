@@ -183,8 +183,10 @@ def random_scenario(
     Per person (0 and 1), ``n_events_range`` events (inclusive), each of a kind drawn from
     :data:`RANDOM_KINDS`, separated by gaps of 0.5 to 3 s:
 
-    - soft push (human 0 only; human 1 hits instead): force 8-30 N for 2-6 s, direction
-      toward the robot turned by up to 40 deg about the vertical and tilted by up to 15 deg;
+    - soft push (human 0 only; human 1 hits instead, and so does human 0 on a robot whose
+      ``RobotSpec.random_push_tilt_max_deg`` is None): force 8-30 N for 2-6 s, direction
+      toward the robot turned by up to 40 deg about the vertical and tilted by up to that
+      angle (15 deg on the KR5, horizontal on the LWR4);
     - hit: a target of the robot's ``RobotSpec.random_targets`` for that person, 0.3-1.8
       m/s, along the default direction;
     - clamp: a hit at 0.3-1.0 m/s pressed for 1-4 s with 10-40 N;
@@ -198,7 +200,8 @@ def random_scenario(
         t = float(np_random.uniform(0.5, 3.0))
         for _ in range(int(np_random.integers(low, high + 1))):
             kind = RANDOM_KINDS[int(np_random.integers(len(RANDOM_KINDS)))]
-            if kind == "soft_push" and human != 0:
+            if kind == "soft_push" and (
+                    human != 0 or get_robot(robot).random_push_tilt_max_deg is None):
                 kind = "hit"
             made = _random_event(kind, robot, human, t, np_random)
             events.extend(made)
@@ -223,7 +226,8 @@ def _random_event(
 ) -> list[Behaviour]:
     if kind == "soft_push":
         yaw = np.deg2rad(rng.uniform(-40.0, 40.0))
-        tilt = np.deg2rad(rng.uniform(-15.0, 15.0))
+        tilt_max = get_robot(robot).random_push_tilt_max_deg or 0.0
+        tilt = np.deg2rad(rng.uniform(-tilt_max, tilt_max))
         direction = (-np.cos(yaw) * np.cos(tilt), np.sin(yaw) * np.cos(tilt), np.sin(tilt))
         return [
             SoftPush(

@@ -15,9 +15,17 @@ env wires it as::
 (``world.step(frame_skip, after_substep=metrics.after_substep)`` instead reads every
 substep's ``data.contact`` from Python: the reference the recorded path is tested against.)
 
-Keys (:data:`INFO_KEYS`; every one at every step, Python ``bool``/``float``/``str``):
+Keys (:data:`INFO_KEYS`; every one at every step and in ``reset``'s info, Python
+``bool``/``float``/``str``):
 
-- ``contact_active``: a robot-human pair carries force at the step's last physics step.
+- ``contact_active``: a robot-human pair carries force at the step's last physics step: the
+  state the step leaves behind (is the person touching the robot now?), what the next
+  observation sees.
+- ``contact_in_step``: a robot-human pair carried force at any physics step of the control
+  step: whether a contact happened in the step (a strike that begins and ends within one
+  12 ms step is ``contact_in_step`` and not ``contact_active``). Filter steps "with
+  contact" on this one; ``contact_force_n``, ``contact_region`` and
+  ``contact_robot_body`` describe the same step's contacts.
 - ``contact_intent``: of the human in the step's largest contact, at the step's end:
   ``intent_of(human, t_s, segment, robot_body)`` ("intentional" or "accidental": for a
   scenario, ``ScenarioRunner.contact_intent``, intentional only for a soft push's hand on the
@@ -136,6 +144,7 @@ COST_TERMS: tuple[str, ...] = ("iso_violation", "impact_force", "impact_energy")
 
 INFO_KEYS: tuple[str, ...] = (
     "contact_active",
+    "contact_in_step",
     "contact_intent",
     "contact_region",
     "contact_robot_body",
@@ -152,7 +161,8 @@ INFO_KEYS: tuple[str, ...] = (
     "cost",
     *(f"cost_{term}" for term in COST_TERMS),
 )
-"""Every key of the info table that :meth:`SafetyMetrics.end_step` returns every step."""
+"""Every key of the info table that :meth:`SafetyMetrics.end_step` returns every step (and
+:meth:`SafetyMetrics.reset_info` at the reset)."""
 
 EXTRA_INFO_KEYS: tuple[str, ...] = ("contact_events_started",)
 """Further keys of every step (module docstring)."""
@@ -252,6 +262,7 @@ class SafetyMetrics:
             for key in iso_ts15066.REGION_KEYS
         }
         self.detection: dict[str, Any] | None = None
+        self.behaviours: Callable[[], dict[str, int]] | None = None
         self._reset_state()
 
     # -- lifecycle ----------------------------------------------------------------------
@@ -284,14 +295,58 @@ class SafetyMetrics:
         model: mujoco.MjModel,
         data: mujoco.MjData,
         intent_of: IntentOf | None = None,
+        behaviours: Callable[[], dict[str, int]] | None = None,
     ) -> None:
-        """Start an episode at the current state (after the env's own reset)."""
+        """Start an episode at the current state (after the env's own reset).
+
+        Args:
+            intent_of: replaces the ground-truth intent (kept if None).
+            behaviours: the scripted behaviours' counts for ``episode_metrics``
+                (``ScenarioRunner.behaviour_summary``); None: no scripted behaviours, the
+                counts are 0.
+        """
         del model
         if intent_of is not None:
             self.intent_of = intent_of
+        self.behaviours = behaviours
         self._reset_state()
         self._t0_s = float(data.time)
         self._t_s = self._t0_s
+
+    def reset_info(self, model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, Any]:
+        """The info of a reset: every key of :data:`INFO_KEYS` and :data:`EXTRA_INFO_KEYS`
+        with the types of :meth:`end_step`'s: no contact (False, "none", 0), the distance and
+        eq. (7)'s kinetic energy of the state as it is, no cost. Reads only; call it after
+        :meth:`reset`."""
+        # The same per-pair eq. (7) and distance as end_step's, of the state as it is.
+        energy = self.config.energy
+        pairs = self.nearest.nearby_pairs(model, data, energy.nearby_distance_m,
+                                          energy.nearby_points_per_segment,
+                                          self.config.distmax_m)
+        energies = pair_kinetic_energies(model, data, pairs)
+        human_distance = (float(pairs.distance_m.min()) if len(pairs)
+                          else float(self.config.distmax_m))
+        info: dict[str, Any] = {
+            "contact_active": False,
+            "contact_in_step": False,
+            "contact_intent": "none",
+            "contact_region": "none",
+            "contact_robot_body": "none",
+            "contact_force_n": 0.0,
+            "impact": False,
+            "impact_force_n": 0.0,
+            "dissipated_energy_j": 0.0,
+            "kinetic_energy_j": energies.max_energy_j(),
+            "kinetic_energy_limit_ratio": energies.max_ratio(),
+            "potential_energy_j": 0.0,
+            "human_distance_m": human_distance,
+            "iso_force_ratio": 0.0,
+            "iso_violation": False,
+            "cost": 0.0,
+            **{f"cost_{term}": 0.0 for term in COST_TERMS},
+            "contact_events_started": [],
+        }
+        return info
 
     def begin_step(self) -> None:
         """Start a control step (``end_step`` does it too, for the next step)."""
@@ -417,6 +472,7 @@ class SafetyMetrics:
         }
         info: dict[str, Any] = {
             "contact_active": bool(contacts.active),
+            "contact_in_step": bool(contacts.active or contacts.force_n > 0.0),
             "contact_intent": intent,
             "contact_region": contacts.region,
             "contact_robot_body": contacts.robot_body,
@@ -526,7 +582,9 @@ class SafetyMetrics:
         ``iso_violation_steps``, ``iso_violation_events`` (events whose force ever
         exceeded their limit), ``impacts_over_force_limit``, ``impacts_over_energy_limit``,
         ``min_human_distance_m``, ``contact_time_s``, ``total_cost``, ``cost_by_term``,
-        ``events`` (one dict per contact event) and ``detection`` (None until set).
+        ``events`` (one dict per contact event), ``detection`` (None until set),
+        ``behaviours_missed_target`` and ``behaviours_without_contact`` (the scripted
+        behaviours' counts, ``ScenarioRunner.behaviour_summary``; 0 without a scenario).
         """
         records = list(self._records.values())
         impacts = [r.impact for r in records if r.impact is not None]
@@ -581,4 +639,7 @@ class SafetyMetrics:
             "cost_by_term": {t: float(self._totals[f"cost_{t}"]) for t in COST_TERMS},
             "events": events,
             "detection": self.detection,
+            "behaviours_missed_target": 0,
+            "behaviours_without_contact": 0,
+            **(self.behaviours() if self.behaviours is not None else {}),
         }

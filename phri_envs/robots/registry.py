@@ -151,8 +151,23 @@ class RobotSpec:
         adversary_start_distance_m: the person's base distance from the robot base at an
             adversary env's reset (m): the tool within the arm's reach.
         random_targets: hit targets of the random scenario family per person: parts a palm
-            reaches from that person's side without grazing a neighbouring link first
-            (checked on the still robot at its home pose).
+            strikes from that person's side with the clearance ``humans.feasibility`` asks of
+            a strike (checked on the still robot at its home pose; the KR5's small link 6,
+            between the wrist and the sensor, has too little of it for a strike: it can be
+            held).
+        random_push_tilt_max_deg: largest tilt of the random family's soft pushes out of the
+            horizontal (deg): the KR5's T handle takes a palm from above and below too; the
+            LWR4's short tool, under its wider flange disc, only from the side
+            (``humans.feasibility`` refuses the rest). None (the default): the random family
+            draws no soft pushes on this robot (its person 0 strikes instead), until the
+            pushes' cone (toward the robot, up to 40 deg about the vertical, up to this tilt)
+            has been checked against ``humans.feasibility`` for its tool.
+        push_compliance_m_per_n: how far the robot's collaboration controller lets the tool
+            give way along a person's push, per newton, at rest (m/N): the KR5's admittance
+            of Mariotti et al. eq. 19 settles at ``f / K_P,cart`` (``K_P,cart = 300 N/m``,
+            ``control.admittance.AdmittanceParams``); 0 (the default): the tool holds its
+            place. ``humans.feasibility`` keeps a push's arm clear of the robot over that
+            give.
         d_max_m: the distance beyond which the distance sensing sees nobody (the energy
             paper's d_max = 7 m, Sec. 4.3); None: no distance sensing.
         drive_gain_nm_per_a: the drives' joint torque per motor ampere k_m (the KR5: an
@@ -184,6 +199,8 @@ class RobotSpec:
     adversary_start_distance_m: float = 1.0
     random_targets: Mapping[int, tuple[str, ...]] = field(
         default_factory=lambda: {0: ("tool",), 1: ("tool",)}, hash=False)
+    random_push_tilt_max_deg: float | None = None
+    push_compliance_m_per_n: float = 0.0
     d_max_m: float | None = None
     drive_gain_nm_per_a: tuple[float, ...] | None = None
 
@@ -198,6 +215,13 @@ class RobotSpec:
             raise ValueError("end_effector_bodies: at least one body")
         if not self.adversary_controllers:
             raise ValueError("adversary_controllers: at least one")
+        tilt = self.random_push_tilt_max_deg
+        if tilt is not None and not 0.0 <= tilt < 90.0:
+            raise ValueError(f"random_push_tilt_max_deg: must be in [0, 90), got "
+                             f"{self.random_push_tilt_max_deg}")
+        if not 0.0 <= self.push_compliance_m_per_n < 0.1:
+            raise ValueError(f"push_compliance_m_per_n: must be in [0, 0.1) m/N, got "
+                             f"{self.push_compliance_m_per_n}")
         object.__setattr__(self, "scene_path", Path(self.scene_path))
         object.__setattr__(self, "robot_path", Path(self.robot_path))
         # A plain dict (a mappingproxy would not pickle): read it, do not change it.
@@ -394,7 +418,10 @@ KR5 = register_robot(RobotSpec(
     adversary_controllers=(("paper_supervisor", "phri_envs.shields:DetectorShield"),
                            ("unshielded", None)),
     adversary_start_distance_m=1.0,
-    random_targets={0: ("tool", "link5", "link6"), 1: ("tool", "link2", "link3", "link4")},
+    random_targets={0: ("tool", "link5"), 1: ("tool", "link2", "link3", "link4")},
+    random_push_tilt_max_deg=15.0,
+    # The admittance's rest offset under a push, 1 / K_P,cart (Mariotti et al. eq. 19).
+    push_compliance_m_per_n=1.0 / 300.0,
     # No public data (motor torque constant times gear ratio): estimates that put the
     # gravity load on A2 at home (13 N m) at about 0.5 A, the scale of Mariotti et al.
     # Table I's thresholds (docs/sources/kr5.md).
@@ -427,5 +454,6 @@ LWR4 = register_robot(RobotSpec(
                            ("unshielded", None)),
     adversary_start_distance_m=1.1,
     random_targets={0: ("tool", "link6"), 1: ("tool", "link4", "link5")},
+    random_push_tilt_max_deg=0.0,
     d_max_m=7.0,  # the energy paper's d_max, Sec. 4.3 (docs/sources/papers.md)
 ))

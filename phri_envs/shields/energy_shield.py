@@ -26,7 +26,9 @@ On an infeasible problem or a solver failure it brakes within the torque limits.
 
 Info keys added every step: ``shield_active`` (the torque was changed by more than
 ``active_tolerance_nm``), ``shield_correction_nm`` (||tau - tau_policy||),
-``shield_qp_status`` ("optimal", "infeasible_braking", "solver_error_braking"),
+``shield_qp_status`` ("optimal", "infeasible_braking", "solver_error_braking"; "none" in
+``reset``'s info, which carries every one of these keys: no QP solved yet, the robot at
+rest, the limit at the sensed distance),
 ``shield_active_constraints`` (names), ``kinetic_energy_limit_j`` (eqs. 9-10 at the
 distance of the pair with the largest ratio below, nan with nobody sensed),
 ``shield_kinetic_energy_j`` (eq. 7 of that pair, as the controller computes it from its
@@ -55,6 +57,7 @@ from phri_envs.control.energy_qp import (
     SEGMENTS_END_EFFECTOR,
     EnergyQP,
     EnergyQPParams,
+    kinetic_energy_limit_j,
     sensed_human,
     sensed_point_m,
 )
@@ -111,8 +114,22 @@ class EnergyShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._last_sensing = (0.0, np.zeros(3))
         self.tracker.reset()
         self._time_s = 0.0
-        self._sensing(obs)
-        info.update(shield_active=False, shield_correction_nm=0.0, sensing_held=False)
+        distance, direction, held = self._sensing(obs)
+        human, _ = sensed_human(distance, direction, self.contact_distance_m,
+                                point_m=None if held else sensed_point_m(obs))
+        # No QP solved yet: the keys of a step, with the limit at the sensed distance and the
+        # robot at rest (no kinetic energy toward a sensed person, NaN with nobody sensed).
+        info.update(
+            shield_active=False,
+            shield_correction_nm=0.0,
+            shield_qp_status="none",
+            shield_active_constraints=(),
+            kinetic_energy_limit_j=(kinetic_energy_limit_j(human.distance_m, self.qp.params)
+                                    if human is not None else math.nan),
+            shield_kinetic_energy_j=0.0 if human is not None else math.nan,
+            shield_kinetic_energy_limit_ratio=0.0 if human is not None else math.nan,
+            sensing_held=held,
+        )
         return obs, info
 
     def _sensing(self, obs: dict[str, np.ndarray]) -> tuple[float, np.ndarray, bool]:
