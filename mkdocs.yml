@@ -40,6 +40,7 @@ nav:
   - Metrics: metrics.md
   - Scripted humans: humans.md
   - Shields around your policy: shields.md
+  - Where the detectors fail: detection_map.md
   - Reproductions: reproductions.md
   - Benchmark (phri-bench): benchmark.md
   - Benchmark your own controller: plugins.md

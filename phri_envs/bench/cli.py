@@ -81,8 +81,8 @@ from phri_envs.bench.controllers import (
 from phri_envs.bench.suite import SuiteOptions, SuiteResult
 
 #: The suites the project defines, in the order they run and appear in the summary.
-KNOWN_SUITES: tuple[str, ...] = ("paper", "detection", "energy", "energy_links", "perf", "faults",
-                                 "adversary", "redteam",
+KNOWN_SUITES: tuple[str, ...] = ("paper", "detection", "detection_map", "energy",
+                                 "energy_links", "perf", "faults", "adversary", "redteam",
                                  "behaviours")
 #: Entry-point group under which suites are registered (``name = "module"``).
 SUITE_GROUP = "phri_envs.suites"

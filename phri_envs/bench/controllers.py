@@ -353,6 +353,8 @@ PAPER = Controller("paper", "phri_envs.bench.controllers:paper", builtin=True)
 #: "phri_envs.shields.learned_detector:learned_controller", robots=("kr5",))``.
 BUILTIN_CONTROLLERS: dict[str, Controller] = {
     "paper": PAPER,
+    "learned": Controller("learned", "phri_envs.shields.learned_detector:learned_controller",
+                          robots=("kr5",)),
 }
 
 

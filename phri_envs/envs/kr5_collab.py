@@ -131,6 +131,13 @@ class KR5CollabEnv(PhriEnv):
         effector's toward the nearest point); the new key ``kinetic_energy_limit_ratio`` is
         its largest ratio to the paper's limit (9)-(10) at the true distance
         (``phri_envs.metrics.safety_info``).
+      - ``DetectorShield(env, detector=...)`` takes a body-collision detector on the RSI
+        signals (``phri_envs.shields.BodyCollisionDetector``; the shipped learned one:
+        ``LearnedDetector.pretrained()``), combined with the supervisor's currents' test by
+        ``SupervisorParams.external_body_rule`` ("or", the default, or "replace"); without
+        one (the default) the shield and its figures are the paper's. The env itself, its
+        spaces and info keys are unchanged; ``phri-bench --suite detection_map`` maps where
+        each detector fails.
       - ``reset``'s info carries every key of a step's info (the safety keys with no
         contact: False, "none", 0, the initial distance; ``reward_tracking``,
         ``command_clipped``, ``task_time_s``, ``sim_unstable``), where it was empty; the

@@ -17,6 +17,13 @@ in a recursive filter would stay there forever). On the episode's last step
 ``episode_metrics["detection"]`` holds per class true/false positives, false negatives and
 delays, and
 ``episode_metrics["detection_window_s"]`` the matching window.
+
+``detector``: the body-collision decision can come from another detector as well
+(``phri_envs.shields.body_detector.BodyCollisionDetector``, e.g. ``LearnedDetector``):
+the shield steps it every cycle on the RSI signals and the supervisor combines its verdict
+with the currents' test by ``SupervisorParams.external_body_rule`` ("or" by default); the
+rest of the supervisor (end effector, intentional contact, collaboration) is unchanged.
+Without one (the default) the shield is the paper's system.
 """
 
 from __future__ import annotations
@@ -29,6 +36,7 @@ import numpy as np
 
 from phri_envs.control.supervisor import KR5Supervisor, SupervisorParams
 from phri_envs.metrics.detection_scoring import DETECTION_WINDOW_S, EpisodeDetections
+from phri_envs.shields.body_detector import BodyCollisionDetector
 
 #: The observation entries the supervisor reads.
 _SUPERVISOR_SIGNALS = ("q_rad", "motor_current_abs_a", "wrench_sensor")
@@ -41,14 +49,18 @@ class DetectorShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
         env: the KR5 env.
         params: supervisor thresholds and timings (calibrated defaults).
         window_s: detection matching window for the scores (s).
+        detector: a body-collision detector taking part in the supervisor's body-collision
+            decision (module docstring), or None: the paper's supervisor alone.
     """
 
     #: The shield has a collision detector (its ``detection`` info key names collisions).
     detects_collisions = True
 
     def __init__(self, env: gym.Env, params: SupervisorParams | None = None,
-                 window_s: float = DETECTION_WINDOW_S) -> None:
-        gym.utils.RecordConstructorArgs.__init__(self, params=params, window_s=window_s)
+                 window_s: float = DETECTION_WINDOW_S,
+                 detector: BodyCollisionDetector | None = None) -> None:
+        gym.utils.RecordConstructorArgs.__init__(self, params=params, window_s=window_s,
+                                                 detector=detector)
         gym.Wrapper.__init__(self, env)
         spec = getattr(env.unwrapped, "robot_spec", None)
         if spec is None:
@@ -56,6 +68,11 @@ class DetectorShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
                              "(phri_envs/KR5Collab-v0)")
         spec.check_shield(type(self))
         self.robot_spec = spec
+        if detector is not None and not isinstance(detector, BodyCollisionDetector):
+            raise ValueError(
+                f"detector: expected a BodyCollisionDetector (name, reset(signals), "
+                f"step(signals) -> bool) or None, got {type(detector).__name__}")
+        self.detector = detector
         interface = env.unwrapped.robot
         # What the integrator knows of this robot: the cycle, the drives' nominal gains and
         # the tool's data sheet (mass, centre of mass in the sensor frame).
@@ -77,7 +94,10 @@ class DetectorShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
         obs, info = self.env.reset(**kwargs)
         self._last_finite = {key: np.nan_to_num(np.asarray(obs[key], dtype=float), nan=0.0)
                              for key in _SUPERVISOR_SIGNALS}
-        self.supervisor.reset(*self._finite_signals(obs)[0])
+        signals = self._finite_signals(obs)[0]
+        self.supervisor.reset(*signals)
+        if self.detector is not None:
+            self.detector.reset(self._detector_signals(signals, obs))
         self._obs = obs
         self._t_s = 0.0
         self._scoring.reset()
@@ -100,13 +120,23 @@ class DetectorShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
             values.append(x)
         return values, held
 
+    @staticmethod
+    def _detector_signals(signals: list[np.ndarray], obs: dict[str, np.ndarray]
+                          ) -> dict[str, np.ndarray]:
+        """The RSI signals a detector gets: the held readings and the last command."""
+        return {**dict(zip(_SUPERVISOR_SIGNALS, signals, strict=True)),
+                "q_ref_dot_rad_s": np.asarray(obs["q_ref_dot_rad_s"], dtype=float)}
+
     def step(self, action: np.ndarray) -> tuple[dict[str, np.ndarray], float, bool, bool,
                                                  dict[str, Any]]:
         if self._obs is None:
             raise RuntimeError("DetectorShield: call reset() before step()")
         obs = self._obs
         signals, held = self._finite_signals(obs)
-        out = self.supervisor.step(*signals, np.asarray(action, dtype=float))
+        body = (None if self.detector is None
+                else bool(self.detector.step(self._detector_signals(signals, obs))))
+        out = self.supervisor.step(*signals, np.asarray(action, dtype=float),
+                                   body_collision=body)
         command = np.clip(out.command_rad_s, self.action_space.low, self.action_space.high)
         obs, reward, terminated, truncated, info = self.env.step(command.astype(np.float32))
         self._scoring.record(self._t_s, out.detection, info)
