@@ -32,10 +32,10 @@ nav:
   - Getting started: getting-started.md
   - Your first trained policy: first-policy.md
   - Environments:
-      - envs/kr5collab-v0.md
-      - envs/lwr4energy-v0.md
-      - envs/kr5humanadversary-v0.md
-      - envs/lwr4humanadversary-v0.md
+      - envs/kr5collab-v1.md
+      - envs/lwr4energy-v1.md
+      - envs/kr5humanadversary-v1.md
+      - envs/lwr4humanadversary-v1.md
       - Rendering: rendering.md
   - Metrics: metrics.md
   - Scripted humans: humans.md

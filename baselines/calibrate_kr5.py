@@ -131,7 +131,7 @@ def residual_peak_nm(push_force_n: float, direction: tuple[float, float, float],
     scenario = Scenario(events=[push], duration_s=push.nominal_end_s + 0.5, name="cal",
                         robot="kr5")
     never = dataclasses.replace(SupervisorParams(), residual_threshold_nm=1e9)
-    env = DetectorShield(gym.make("phri_envs/KR5Collab-v0", scenario=scenario), never)
+    env = DetectorShield(gym.make("phri_envs/KR5Collab-v1", scenario=scenario), never)
     policy = paper_policy(env)
     obs, _ = env.reset(seed=seed)
     peak: float | None = None
@@ -187,7 +187,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.write and args.out != DEFAULT_OUT:
         parser.error("--write replaces the shipped calibration: do not combine it with --out")
     output = SHIPPED if args.write else args.out
-    env = gym.make("phri_envs/KR5Collab-v0", scenario=None)
+    env = gym.make("phri_envs/KR5Collab-v1", scenario=None)
     steps = int(args.seconds / env.unwrapped.dt)
     runs = [record(env, paper_policy(env), steps, seed) for seed in range(args.seeds)]
     runs.append(record(env, RandomJointMoves(env, args.random_fraction, 100), steps, 100))

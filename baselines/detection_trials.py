@@ -5,7 +5,7 @@ detector's training (``baselines/train_detector.py``).
 
 A :class:`StrikeTrial` is one person striking one robot part at one speed from one
 direction while the robot does one thing (:data:`ACTIVITIES`); :func:`run_strike` plays it
-in ``KR5Collab-v0`` *without* a shield and records, every RSI cycle, the interface's signals
+in ``KR5Collab-v1`` *without* a shield and records, every RSI cycle, the interface's signals
 (:data:`~phri_envs.shields.body_detector.RSI_SIGNALS`) and the command sent, with the
 simulator's ground truth of the contacts (:class:`Recording`). :func:`replay` then runs a
 detector on the recording exactly as ``DetectorShield`` runs it (the supervisor of
@@ -218,12 +218,12 @@ def make_policy(env: Any, activity: str, rng: np.random.Generator) -> Any:
 
 @lru_cache(maxsize=1)
 def _task_period_s() -> float:
-    """One period of ``KR5Collab-v0``'s task path (s)."""
+    """One period of ``KR5Collab-v1``'s task path (s)."""
     import gymnasium as gym
 
     import phri_envs  # noqa: F401
 
-    env = gym.make("phri_envs/KR5Collab-v0", scenario=None)
+    env = gym.make("phri_envs/KR5Collab-v1", scenario=None)
     period = float(env.unwrapped.task_path.period_s)
     env.close()
     return period
@@ -308,7 +308,7 @@ def run_strike(trial: StrikeTrial, post_contact_s: float = POST_CONTACT_S) -> Re
     import phri_envs  # noqa: F401
 
     scenario, make, drawn = strike_setup(trial)
-    env = gym.make("phri_envs/KR5Collab-v0", scenario=scenario)
+    env = gym.make("phri_envs/KR5Collab-v1", scenario=scenario)
     policy = make(env)
     post = max(post_contact_s, trial.hold_s + 0.6)
     rows, actions, contacts, unstable = _record(
@@ -335,7 +335,7 @@ def run_push(trial: PushTrial) -> Recording:
                                 direction=direction, walk_s=WALK_S, reach_s=REACH_S,
                                 return_to_rest=False)
     scenario = Scenario(events=[push], duration_s=push.nominal_end_s, name="push", robot="kr5")
-    env = gym.make("phri_envs/KR5Collab-v0", scenario=scenario)
+    env = gym.make("phri_envs/KR5Collab-v1", scenario=scenario)
     policy = make_policy(env, trial.activity, rng)
     rows, actions, contacts, unstable = _record(env, policy, trial.seed,
                                                 push.nominal_end_s, None)
@@ -352,7 +352,7 @@ def run_contact_free(run: ContactFreeRun) -> Recording:
     import phri_envs  # noqa: F401
 
     rng = np.random.default_rng([run.seed, 23])
-    env = gym.make("phri_envs/KR5Collab-v0", scenario=None)
+    env = gym.make("phri_envs/KR5Collab-v1", scenario=None)
     env.reset(seed=run.seed)  # the home pose, for the random path's first point
     policy = make_policy(env, run.activity, rng)
     rows, actions, contacts, unstable = _record(env, policy, run.seed, run.duration_s, None)
@@ -366,13 +366,13 @@ def run_contact_free(run: ContactFreeRun) -> Recording:
 
 @lru_cache(maxsize=1)
 def _shield_params() -> Any:
-    """The supervisor's parameters as ``DetectorShield`` sets them for ``KR5Collab-v0``."""
+    """The supervisor's parameters as ``DetectorShield`` sets them for ``KR5Collab-v1``."""
     import gymnasium as gym
 
     import phri_envs  # noqa: F401
     from phri_envs.shields import DetectorShield
 
-    shield = DetectorShield(gym.make("phri_envs/KR5Collab-v0", scenario=None))
+    shield = DetectorShield(gym.make("phri_envs/KR5Collab-v1", scenario=None))
     params = shield.supervisor.params
     shield.close()
     return params

@@ -4,10 +4,10 @@ Each picture is a frame of a paper scenario under the paper's full system, at a 
 contact, rendered offscreen (``render_mode="rgb_array"``; headless with ``MUJOCO_GL=egl``)
 with MuJoCo's contact force visualisation on:
 
-- ``kr5_scene.png``: ``DetectorShield(KR5Collab-v0, scenario="paper")`` driven by
+- ``kr5_scene.png``: ``DetectorShield(KR5Collab-v1, scenario="paper")`` driven by
   ``paper_policy``, at 19 s: person 0 guides the tool (the collaboration that began with
   the soft push at 16 s; Mariotti et al. Sec. IV), person 1 stands by;
-- ``lwr4_scene.png``: ``EnergyShield(LWR4Energy-v0, scenario="paper")`` driven by
+- ``lwr4_scene.png``: ``EnergyShield(LWR4Energy-v1, scenario="paper")`` driven by
   ``paper_policy``, at 7.5 s: the person's hand blocks the A-B path and the constrained robot
   holds in front of it (the energy paper's Sec. 4 experiment).
 
@@ -49,9 +49,9 @@ class Picture:
 
 
 PICTURES: tuple[Picture, ...] = (
-    Picture("kr5_scene.png", "phri_envs/KR5Collab-v0", DetectorShield, 19.0,
+    Picture("kr5_scene.png", "phri_envs/KR5Collab-v1", DetectorShield, 19.0,
             (0.45, 0.05, 0.15), 2.3, 60.0, -18.0),
-    Picture("lwr4_scene.png", "phri_envs/LWR4Energy-v0", EnergyShield, 7.5,
+    Picture("lwr4_scene.png", "phri_envs/LWR4Energy-v1", EnergyShield, 7.5,
             (0.45, 0.0, 0.25), 2.4, 60.0, -18.0),
 )
 

@@ -1,6 +1,6 @@
 """A short video of the KR5 "paper" scenario: contacts and the supervisor's mode shown.
 
-Runs Mariotti et al.'s full system (``DetectorShield(KR5Collab-v0, scenario="paper")`` driven
+Runs Mariotti et al.'s full system (``DetectorShield(KR5Collab-v1, scenario="paper")`` driven
 by ``paper_policy``), renders offscreen (``render_mode="rgb_array"``; headless with
 ``MUJOCO_GL=egl``) with MuJoCo's contact point and contact force visualisation on (humans half
 transparent, so that a contact inside a hand shows), and writes
@@ -38,7 +38,7 @@ DETECTION_HOLD_S, IMPACT_HOLD_S = 1.0, 0.5
 
 def make_env(width: int, height: int) -> DetectorShield:
     """The paper's full system, rendering with contact points and forces visible."""
-    base = gym.make("phri_envs/KR5Collab-v0", scenario="paper", render_mode="rgb_array")
+    base = gym.make("phri_envs/KR5Collab-v1", scenario="paper", render_mode="rgb_array")
     env = DetectorShield(base)
     inner = env.unwrapped
     show_contacts(env, width, height)

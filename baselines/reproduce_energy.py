@@ -1,6 +1,6 @@
 """Reproduce the LWR4 energy paper's Sec. 4 on the emulated LWR4: both experiments, Figs. 2-3.
 
-The "paper" scenario of ``LWR4Energy-v0`` (the robot shuttles between A and B; a person walks
+The "paper" scenario of ``LWR4Energy-v1`` (the robot shuttles between A and B; a person walks
 up and holds a hand in the middle of the path for 5 s, then leaves), run three ways:
 
 - ``free``: the paper's first experiment (Sec. 4.2): the task QP (17) under the dynamics and
@@ -83,7 +83,7 @@ PAPER: tuple[tuple[str, str, str, float | None, float | None], ...] = (
 def _make(variant: str, sensing: str, system: Any = None) -> tuple[gym.Env, Any]:
     """The env (shielded for ``shield``) and the policy of one variant, or what ``system``
     (``env -> (env, policy)``) makes of the env."""
-    env: gym.Env = gym.make("phri_envs/LWR4Energy-v0", scenario="paper",
+    env: gym.Env = gym.make("phri_envs/LWR4Energy-v1", scenario="paper",
                             distance_sensing=sensing)
     if system is not None:
         return system(env)
@@ -366,7 +366,7 @@ def table(result: dict[str, Any]) -> str:
     header = {"free": "ours, free", "shield": "ours, EnergyShield (every segment)",
               "task_qp": "ours, task QP + (15)-(16)"}
     lines = [
-        f"The \"paper\" scenario of `LWR4Energy-v0`, {result['sensing']} distance, seed "
+        f"The \"paper\" scenario of `LWR4Energy-v1`, {result['sensing']} distance, seed "
         f"{result['seed']}. Without constraints: `paper_policy`; with: `EnergyShield` around "
         f"it, and the paper's task QP with (15)-(16). Ground truth from the simulator.", "",
         "| quantity | unit | paper, without | " + " | ".join(

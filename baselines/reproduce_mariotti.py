@@ -1,6 +1,6 @@
 """Reproduce Mariotti et al. Sec. IV on the emulated KR5: the "paper" scenario, Figs. 4-9.
 
-Runs ``DetectorShield(KR5Collab-v0, scenario="paper")`` driven by ``paper_policy`` (the
+Runs ``DetectorShield(KR5Collab-v1, scenario="paper")`` driven by ``paper_policy`` (the
 paper's full system), records the supervisor's filtered signals and thresholds, and writes
 the analogues of the paper's figures as PNG plus a table of every scenario event against
 when the supervisor detected it:
@@ -49,7 +49,7 @@ def run(seed: int = 0, extension: bool = True) -> dict[str, Any]:
     threshold must sit above the residual's baseline during guidance).
     """
     params = dataclasses.replace(SupervisorParams(), collaboration_current_hpf=extension)
-    env = DetectorShield(gym.make("phri_envs/KR5Collab-v0", scenario="paper"), params)
+    env = DetectorShield(gym.make("phri_envs/KR5Collab-v1", scenario="paper"), params)
     policy = paper_policy(env)
     supervisor = env.supervisor
     rows: list[dict[str, Any]] = []

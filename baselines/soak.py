@@ -1,6 +1,6 @@
 """Soak test: long runs of every registered id under random actions and random scenarios.
 
-Default: 10^6 steps of ``KR5Collab-v0`` (``scenario="random"``: a new random timeline every
+Default: 10^6 steps of ``KR5Collab-v1`` (``scenario="random"``: a new random timeline every
 episode) and 10^5 of each other id, actions drawn from the seeded action space, an unseeded
 reset whenever an episode ends. Reported per id:
 
@@ -157,7 +157,7 @@ def main(argv: list[str] | None = None) -> int:
     """Command line (module docstring); exit status 1 on a crash, a NaN or too much growth."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--steps", type=int, default=10**6,
-                        help="steps of phri_envs/KR5Collab-v0 (default 10^6)")
+                        help="steps of phri_envs/KR5Collab-v1 (default 10^6)")
     parser.add_argument("--other-steps", type=int, default=None,
                         help="steps of every other id (default: steps / 10)")
     parser.add_argument("--ids", nargs="*", default=list(phri_envs.ENV_IDS),
@@ -173,7 +173,7 @@ def main(argv: list[str] | None = None) -> int:
     other = args.other_steps if args.other_steps is not None else max(1, args.steps // 10)
     reports = []
     for env_id in args.ids:
-        n = args.steps if env_id == "phri_envs/KR5Collab-v0" else other
+        n = args.steps if env_id == "phri_envs/KR5Collab-v1" else other
         print(f"soaking {env_id} for {n} steps ...", file=sys.stderr, flush=True)
         reports.append(soak(env_id, n, seed=args.seed))
         print(table(reports[-1:]).splitlines()[-1], file=sys.stderr, flush=True)
@@ -188,7 +188,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         with open(args.json, "w") as out:
             json.dump([asdict(r) for r in reports], out, indent=2)
-    kr5 = [r for r in reports if r.env_id == "phri_envs/KR5Collab-v0"]
+    kr5 = [r for r in reports if r.env_id == "phri_envs/KR5Collab-v1"]
     failed = any(r.crashes or r.non_finite_steps for r in reports) or any(
         r.rss_growth_mb > GROWTH_TARGET_MB for r in kr5)
     return 1 if failed else 0

@@ -2,7 +2,7 @@
 
 For every checkpoint under ``policies/checkpoints/`` (one objective per robot at least:
 ``policies/checkpoints/*/README.md``), episodes of the learned human (deterministic policy,
-its own env: ``KR5HumanAdversary-v0`` or ``LWR4HumanAdversary-v0`` with the controller it was
+its own env: ``KR5HumanAdversary-v1`` or ``LWR4HumanAdversary-v1`` with the controller it was
 trained against) and of the scripted ``"random"`` scenario family on the same robot env and
 controller, both scored on the checkpoint's objective by
 ``phri_envs.metrics.adversary_scoring.AdversaryScorer`` from the same ground-truth metrics and

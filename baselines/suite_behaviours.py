@@ -12,7 +12,7 @@ Three tables, over grids of requests, each request either refused before the fir
 - **Braces** (``Block``): the KR5 drives its tool at 3 cm/s into the hand; the contact force
   once the brace is saturated, against ``max_force_n`` (10 %).
 - **Strikes** (``Hit``) on the robot running its task under its paper controller
-  (``KR5Collab-v0``, ``LWR4Energy-v0`` with oracle distance sensing), each seed moving the
+  (``KR5Collab-v1``, ``LWR4Energy-v1`` with oracle distance sensing), each seed moving the
   strike's nominal contact through the task's cycle: the share of strikes whose first
   contact is on the target body (target: >= 95 %), over (robot, person, target, speed,
   direction).

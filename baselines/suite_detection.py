@@ -1,6 +1,6 @@
 """phri-bench suite "detection": the KR5 supervisor over random scenarios and seeds.
 
-Each seed is one episode of ``DetectorShield(KR5Collab-v0, scenario="random")`` driven by
+Each seed is one episode of ``DetectorShield(KR5Collab-v1, scenario="random")`` driven by
 ``phri_envs.control.paper_policy`` (Mariotti et al.'s full system): the seed draws the random
 scenario (2 to 4 events per person: pushes, hits, clamps, approaches; ``humans.scenarios``) and
 the sensor noise. The scores come from the shield's ``info["episode_metrics"]["detection"]``
@@ -49,7 +49,7 @@ def _random_scenario_env() -> Any:
 
     import phri_envs  # noqa: F401
 
-    return gym.make("phri_envs/KR5Collab-v0", scenario="random")
+    return gym.make("phri_envs/KR5Collab-v1", scenario="random")
 
 
 def episode(job: tuple[Controller, int]) -> dict[str, Any]:
@@ -155,7 +155,7 @@ def run(options: SuiteOptions) -> SuiteResult:
     several = len(ran) > 1
     md = [
         "## detection: the KR5 supervisor on random scenarios", "",
-        f"{len(episodes)} episodes of `DetectorShield(KR5Collab-v0, scenario=\"random\")` + "
+        f"{len(episodes)} episodes of `DetectorShield(KR5Collab-v1, scenario=\"random\")` + "
         f"`paper_policy` (seeds {', '.join(str(e['seed']) for e in episodes)}; "
         f"{minutes:.1f} min of operation; matching window {DETECTION_WINDOW_S:g} s). Recall "
         "= TP / (TP + FN), precision = TP / (TP + FP); delays of the true positives. Target "

@@ -160,7 +160,7 @@ def paper_rows(variant: str) -> list[dict[str, Any]]:
     rule = {"learned_or": "or", "learned_replace": "replace"}.get(variant)
     params = None if rule is None else dataclasses.replace(SupervisorParams(),
                                                            external_body_rule=rule)
-    env = DetectorShield(gym.make("phri_envs/KR5Collab-v0", scenario="paper"), params,
+    env = DetectorShield(gym.make("phri_envs/KR5Collab-v1", scenario="paper"), params,
                          detector=None if rule is None else _learned())
     policy = paper_policy(env)
     obs, info = env.reset(seed=PAPER_SEED)

@@ -1,7 +1,7 @@
 """phri-bench suite "energy": the LWR4 with and without the energy constraints, random approaches.
 
 Each seed draws one approach (:func:`random_approach`) and runs it twice on
-``LWR4Energy-v0``, both driven by ``paper_policy`` (the task QP tracking the A-B shuttle):
+``LWR4Energy-v1``, both driven by ``paper_policy`` (the task QP tracking the A-B shuttle):
 
 - ``free``: without the energy constraints (the energy paper's first experiment);
 - ``shield``: inside ``EnergyShield`` (constraints (15), (16) of the energy paper).
@@ -142,7 +142,7 @@ def run_episode(job: tuple[Controller, int, str, str]) -> dict[str, Any]:
 
     run = bench_controllers.run_episode(
         FREE if variant == "free" else controller,
-        lambda: gym.make("phri_envs/LWR4Energy-v0", scenario=scenario, distance_sensing=sensing),
+        lambda: gym.make("phri_envs/LWR4Energy-v1", scenario=scenario, distance_sensing=sensing),
         seed, on_build=lambda stepped: made.update(base=stepped.unwrapped), on_step=on_step)
     info, steps, braking = run.info, run.steps, tally["braking"]
     m = info["episode_metrics"]

@@ -2,7 +2,7 @@
 
 The LWR4 energy paper writes its kinetic-energy indicator (eq. 7) per robot segment i but
 bounds the end effector's alone (Sec. 3). This suite puts a person's hand in the way of each
-segment, ``link3`` ... ``link7`` and the ``tool``, on ``LWR4Energy-v0`` driven by
+segment, ``link3`` ... ``link7`` and the ``tool``, on ``LWR4Energy-v1`` driven by
 ``paper_policy`` (the A-B shuttle), and runs it under:
 
 - ``end_effector``: ``EnergyShield(params=EnergyQPParams(segments="end_effector"))``, the
@@ -73,7 +73,7 @@ def segment_points() -> dict[tuple[str, float], tuple[float, float, float]]:
     import phri_envs  # noqa: F401
     from phri_envs.control.paper_policies import paper_policy
 
-    env = gym.make("phri_envs/LWR4Energy-v0", scenario=None, distance_sensing="oracle")
+    env = gym.make("phri_envs/LWR4Energy-v1", scenario=None, distance_sensing="oracle")
     base = env.unwrapped
     lead = base.task_lead_in.period_s
     # The first move: from the first instant after the lead-in that the target moves.
@@ -164,7 +164,7 @@ def run_episode(job: tuple[str, str, float, str, str, Controller]) -> dict[str, 
 
     run = bench_controllers.run_episode(
         PAPER_VARIANTS[variant] if controller.name == PAPER.name else controller,
-        lambda: gym.make("phri_envs/LWR4Energy-v0",
+        lambda: gym.make("phri_envs/LWR4Energy-v1",
                          scenario=scenario_of(kind, segment, fraction), distance_sensing=sensing),
         0, on_build=lambda stepped: made.update(base=stepped.unwrapped), on_step=on_step)
     info, braking = run.info, tally["braking"]
@@ -193,7 +193,7 @@ def summarise(rows: list[dict[str, Any]], variants: tuple[str, ...]
         (c, c) for c in dict.fromkeys(r["controller"] for r in rows) if c != PAPER.name]
     md = ["## energy_links: the energy limit on every link", "",
           "A hand held where each segment passes (`block`, at fractions of the robot's first "
-          "A-B move) or striking it at 1 m/s (`hit`), `LWR4Energy-v0` driven by "
+          "A-B move) or striking it at 1 m/s (`hit`), `LWR4Energy-v1` driven by "
           "`paper_policy` (`baselines.suite_energy_links`). Per segment and variant, over "
           "its cases: the largest energy dissipated at an impact (the paper: "
           f"{PAPER_DISSIPATED_J:g} J with its constraints), the robot's largest energy "

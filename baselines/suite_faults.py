@@ -3,11 +3,11 @@
 Each fault of ``phri_envs.wrappers.faults`` is injected below the shield (what the real robot's
 interface would deliver), one fault per condition, beside the fault-free baseline:
 
-- KR5 (Mariotti et al.): ``DetectorShield(FaultInjection(KR5Collab-v0))`` driven by
+- KR5 (Mariotti et al.): ``DetectorShield(FaultInjection(KR5Collab-v1))`` driven by
   ``paper_policy``; detection scores per contact class from the shield's
   ``episode_metrics["detection"]`` (``metrics.detection_scoring``; recall = TP / (TP + FN),
   false positives counted), over single-event scenarios and random ones.
-- LWR4 (the energy paper): ``EnergyShield(FaultInjection(LWR4Energy-v0))`` driven by
+- LWR4 (the energy paper): ``EnergyShield(FaultInjection(LWR4Energy-v1))`` driven by
   ``paper_policy``; per episode the peak end-effector kinetic energy toward the nearest
   human (ground truth, eq. 7), the share of steps where it exceeds the limit of eqs. (9)-(10)
   at the ground-truth distance ``info["human_distance_m"]`` (a distance fault hides the
@@ -137,7 +137,7 @@ def episode(job: dict[str, Any]) -> dict[str, Any] | None:
     controller: Controller = job["controller"]
     robot, condition = job["robot"], job["condition"]
     faults = CONDITIONS[robot][condition]
-    env_id = "phri_envs/KR5Collab-v0" if robot == "kr5" else "phri_envs/LWR4Energy-v0"
+    env_id = "phri_envs/KR5Collab-v1" if robot == "kr5" else "phri_envs/LWR4Energy-v1"
     made: dict[str, Any] = {}
 
     def make_env() -> gym.Env:

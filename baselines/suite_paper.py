@@ -80,7 +80,7 @@ def _kr5_controller(controller: Controller, seed: int) -> dict[str, Any]:
     import phri_envs  # noqa: F401
     from baselines import reproduce_mariotti as rm
 
-    run = run_episode(controller, lambda: gym.make("phri_envs/KR5Collab-v0", scenario="paper"),
+    run = run_episode(controller, lambda: gym.make("phri_envs/KR5Collab-v1", scenario="paper"),
                       seed, score_detections=True)
     result = {"rows": [{"t": d.t_s, "detection": d.name} for d in run.detections],
               "labels": run.base.runner.labels()}

@@ -206,7 +206,7 @@ def _ppo_rows(n: dict[str, int]) -> tuple[list[dict[str, Any]], str]:
         return [], "no stable_baselines3 (the rl extra)"
     from policies.vector_env import ppo_throughput
 
-    r = ppo_throughput("phri_envs/KR5HumanAdversary-v0", n_envs=8, steps=n["ppo_steps"],
+    r = ppo_throughput("phri_envs/KR5HumanAdversary-v1", n_envs=8, steps=n["ppo_steps"],
                        env_kwargs={"objective": "missed_detection"}, n_steps=128,
                        num_threads=2)
     return [_row("learning", "ppo_kr5_adversary", "8 envs, 2 threads", "env_steps_per_s",

@@ -13,7 +13,7 @@ Run from the repository root (needs torch, the ``rl`` extra)::
 are the sizes the shipped checkpoint was trained and tested with (its README gives them and
 the measured figures); generating their data takes about an hour of CPU per worker.
 
-Data (``baselines.detection_trials``): short episodes of ``KR5Collab-v0`` without a shield,
+Data (``baselines.detection_trials``): short episodes of ``KR5Collab-v1`` without a shield,
 each recorded as the RSI stream a detector reads, with the simulator's contact events:
 strikes (a person's hand on one robot part, one speed, one direction, the robot moving at
 the task's speed, slowly, on a random path or standing still), soft pushes on the tool (an
@@ -827,7 +827,7 @@ def readme(report: dict[str, Any], sidecar: dict[str, Any]) -> str:
         f"few cycles; the verdict is that probability above {sidecar['threshold']:.4g}. It "
         "never reads ground truth.", "",
         "## Data and split", "",
-        "Episodes of `KR5Collab-v0` without a shield, recorded as the RSI stream "
+        "Episodes of `KR5Collab-v1` without a shield, recorded as the RSI stream "
         "(`baselines/detection_trials.py`), labelled from the simulator's contact events: "
         "strikes of one hand on one robot part (link 1 ... link 6, the tool), from the "
         "front, the side or above (directions jittered by up to "

@@ -21,10 +21,10 @@ def _fmt(values: np.ndarray, digits: int = 3) -> str:
 
 
 def run_kr5(seconds_hold: float = 1.0, seconds_move: float = 2.0) -> None:
-    env = gym.make("phri_envs/KR5Collab-v0")
+    env = gym.make("phri_envs/KR5Collab-v1")
     obs, _ = env.reset(seed=0)
     dt = env.unwrapped.dt
-    print(f"KR5Collab-v0: control period {dt * 1e3:.0f} ms, humans "
+    print(f"KR5Collab-v1: control period {dt * 1e3:.0f} ms, humans "
           f"{env.unwrapped.world.n_humans}, robot effective mass "
           f"{env.unwrapped.world.masses.effective_mass_kg:.2f} kg")
     print(f"{'t (s)':>6}  {'q (rad)':<56}  wrench in ft_sensor frame (N, N m)")
@@ -40,11 +40,11 @@ def run_kr5(seconds_hold: float = 1.0, seconds_move: float = 2.0) -> None:
 
 
 def run_lwr4(seconds: float = 3.0) -> None:
-    env = gym.make("phri_envs/LWR4Energy-v0")
+    env = gym.make("phri_envs/LWR4Energy-v1")
     obs, _ = env.reset(seed=0)
     dt = env.unwrapped.dt
     model = LWR4.robot_model()
-    print(f"LWR4Energy-v0: control period {dt * 1e3:.0f} ms, gravity compensation from "
+    print(f"LWR4Energy-v1: control period {dt * 1e3:.0f} ms, gravity compensation from "
           "Pinocchio")
     print(f"{'t (s)':>6}  {'tau_measured (N m)':<64}  flange (m)  human distance (m)")
     for k in range(round(seconds / dt)):

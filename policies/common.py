@@ -22,8 +22,8 @@ import phri_envs  # noqa: F401  (registers the ids)
 
 #: The adversary env ids by arm.
 ENV_IDS: dict[str, str] = {
-    "kr5": "phri_envs/KR5HumanAdversary-v0",
-    "lwr4": "phri_envs/LWR4HumanAdversary-v0",
+    "kr5": "phri_envs/KR5HumanAdversary-v1",
+    "lwr4": "phri_envs/LWR4HumanAdversary-v1",
 }
 #: Folder of the shipped checkpoints.
 CHECKPOINT_DIR = Path(__file__).resolve().parent / "checkpoints"

@@ -3,7 +3,7 @@
 The recipe::
 
     from policies.vector_env import make_vec_env, ppo_throughput
-    venv = make_vec_env("phri_envs/KR5HumanAdversary-v0", n_envs=8,
+    venv = make_vec_env("phri_envs/KR5HumanAdversary-v1", n_envs=8,
                         env_kwargs={"objective": "missed_detection"})
     model = PPO("MlpPolicy", venv, ...)        # as policies.train_adversary.make_model
     model.learn(200_000)

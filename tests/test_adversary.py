@@ -16,8 +16,8 @@ from phri_envs.core import iso_ts15066
 from phri_envs.humans.intent import SOFT_CONTACT_SPEED_M_S
 from phri_envs.metrics.adversary_scoring import OBJECTIVES, ROBOT_ENERGY_REF_J, AdversaryScorer
 
-KR5 = "phri_envs/KR5HumanAdversary-v0"
-LWR4 = "phri_envs/LWR4HumanAdversary-v0"
+KR5 = "phri_envs/KR5HumanAdversary-v1"
+LWR4 = "phri_envs/LWR4HumanAdversary-v1"
 
 
 def rollout(env: gym.Env, controller: Any, seed: int = 0) -> dict[str, Any]:
@@ -118,7 +118,7 @@ def test_the_robot_side_first_senses_the_person_at_the_start_distance() -> None:
 
 
 def test_reset_options_place_a_person_and_reject_unknown_keys() -> None:
-    env = gym.make("phri_envs/LWR4Energy-v0", scenario=None, distance_sensing="oracle")
+    env = gym.make("phri_envs/LWR4Energy-v1", scenario=None, distance_sensing="oracle")
     far, _ = env.reset(seed=0)
     near, _ = env.reset(seed=0, options={"human_base_xy_m": {0: (1.1, 0.0)}})
     assert far["human_distance_m"][0] > 1.0 > 0.3 > near["human_distance_m"][0]

@@ -18,7 +18,7 @@ from phri_envs.robots.kr5 import KR5InterfaceParams
 from phri_envs.robots.lwr4 import LWR4InterfaceParams
 from phri_envs.shields import DetectorShield, EnergyShield
 
-ROBOT_IDS = ("phri_envs/KR5Collab-v0", "phri_envs/LWR4Energy-v0")
+ROBOT_IDS = ("phri_envs/KR5Collab-v1", "phri_envs/LWR4Energy-v1")
 _BAD_VALUES = [np.nan, np.inf, -np.inf]
 
 
@@ -113,16 +113,16 @@ def test_unknown_scenario_lists_the_valid_ones(env_id: str) -> None:
 
 def test_unknown_sensing_backend_objective_robot_render_mode_list_valid_ones() -> None:
     with pytest.raises(ValueError, match="distance_sensing") as error:
-        gym.make("phri_envs/LWR4Energy-v0", distance_sensing="lidar")
+        gym.make("phri_envs/LWR4Energy-v1", distance_sensing="lidar")
     assert _lists_all(str(error.value), ("depth", "oracle"))
     with pytest.raises(ValueError, match="solver") as error:
         EnergyQPParams(solver="gurobi")
     assert _lists_all(str(error.value), ("daqp", "osqp"))
     with pytest.raises(ValueError, match="objective") as error:
-        gym.make("phri_envs/KR5HumanAdversary-v0", objective="win")
+        gym.make("phri_envs/KR5HumanAdversary-v1", objective="win")
     assert "missed_detection" in str(error.value)
     with pytest.raises(ValueError, match="render_mode") as error:
-        gym.make("phri_envs/KR5Collab-v0", render_mode="ascii")
+        gym.make("phri_envs/KR5Collab-v1", render_mode="ascii")
     assert "rgb_array" in str(error.value)
     with pytest.raises(ValueError, match="command_mode") as error:
         KR5InterfaceParams(command_mode="torque")
@@ -137,9 +137,9 @@ def test_unknown_sensing_backend_objective_robot_render_mode_list_valid_ones() -
 
 def test_shields_refuse_the_other_robot() -> None:
     with pytest.raises(ValueError, match="KR5"):
-        DetectorShield(gym.make("phri_envs/LWR4Energy-v0", scenario=None))
+        DetectorShield(gym.make("phri_envs/LWR4Energy-v1", scenario=None))
     with pytest.raises(ValueError, match="LWR4"):
-        EnergyShield(gym.make("phri_envs/KR5Collab-v0", scenario=None))
+        EnergyShield(gym.make("phri_envs/KR5Collab-v1", scenario=None))
 
 
 def test_impossible_behaviour_parameters_fail_before_make() -> None:
@@ -159,23 +159,23 @@ def test_impossible_behaviour_parameters_fail_before_make() -> None:
 
 
 @pytest.mark.parametrize(("env_id", "kwargs", "argument"), [
-    ("phri_envs/KR5Collab-v0", {"control_dt_s": 0.0125}, "control_dt_s"),
-    ("phri_envs/KR5Collab-v0", {"control_dt_s": -0.012}, "control_dt_s"),
-    ("phri_envs/LWR4Energy-v0", {"control_dt_s": 0.0155}, "control_dt_s"),
-    ("phri_envs/LWR4Energy-v0", {"control_dt_s": 0.0}, "control_dt_s"),
-    ("phri_envs/KR5Collab-v0", {"task_wait_tolerance_m": -0.01}, "task_wait_tolerance_m"),
-    ("phri_envs/KR5Collab-v0", {"interface": LWR4InterfaceParams()}, "interface"),
-    ("phri_envs/LWR4Energy-v0", {"interface": KR5InterfaceParams()}, "interface"),
-    ("phri_envs/KR5Collab-v0", {"scenario": 3}, "scenario"),
+    ("phri_envs/KR5Collab-v1", {"control_dt_s": 0.0125}, "control_dt_s"),
+    ("phri_envs/KR5Collab-v1", {"control_dt_s": -0.012}, "control_dt_s"),
+    ("phri_envs/LWR4Energy-v1", {"control_dt_s": 0.0155}, "control_dt_s"),
+    ("phri_envs/LWR4Energy-v1", {"control_dt_s": 0.0}, "control_dt_s"),
+    ("phri_envs/KR5Collab-v1", {"task_wait_tolerance_m": -0.01}, "task_wait_tolerance_m"),
+    ("phri_envs/KR5Collab-v1", {"interface": LWR4InterfaceParams()}, "interface"),
+    ("phri_envs/LWR4Energy-v1", {"interface": KR5InterfaceParams()}, "interface"),
+    ("phri_envs/KR5Collab-v1", {"scenario": 3}, "scenario"),
     # A target the KR5 does not have, a person the scene does not have: caught at make, not
     # at the first reset.
-    ("phri_envs/KR5Collab-v0",
+    ("phri_envs/KR5Collab-v1",
      {"scenario": Scenario(events=[Hit(t_start_s=1.0, target="link7", speed_m_s=1.0)],
                            duration_s=10.0)}, "target"),
-    ("phri_envs/KR5Collab-v0",
+    ("phri_envs/KR5Collab-v1",
      {"scenario": Scenario(events=[Hit(t_start_s=1.0, target="tool", speed_m_s=1.0, human=5)],
                            duration_s=10.0)}, "human"),
-    ("phri_envs/LWR4Energy-v0",
+    ("phri_envs/LWR4Energy-v1",
      {"scenario": Scenario(events=[Hit(t_start_s=1.0, target="tool", speed_m_s=1.0)],
                            duration_s=10.0, robot="kr5")}, "scenario"),
 ])
@@ -228,8 +228,8 @@ def test_instability_truncates_with_sim_unstable(env_id: str, corruption: str,
     assert not truncated and info["sim_unstable"] is False
 
 
-@pytest.mark.parametrize("env_id", ("phri_envs/KR5HumanAdversary-v0",
-                                    "phri_envs/LWR4HumanAdversary-v0"))
+@pytest.mark.parametrize("env_id", ("phri_envs/KR5HumanAdversary-v1",
+                                    "phri_envs/LWR4HumanAdversary-v1"))
 def test_adversary_out_of_range_hand_speed_is_flagged(env_id: str) -> None:
     env = gym.make(env_id)
     env.reset(seed=0)
@@ -240,3 +240,12 @@ def test_adversary_out_of_range_hand_speed_is_flagged(env_id: str) -> None:
     info = env.step(action)[4]
     assert info["hand_command_clipped"] is True
     assert info["hand_speed_m_s"] <= float(env.action_space.high[0]) + 1e-9
+
+
+@pytest.mark.parametrize("env_id", phri_envs.ENV_IDS)
+def test_the_former_version_is_refused_naming_the_current_one(env_id: str) -> None:
+    """The v0 ids behaved otherwise (the env docstrings' version history): Gymnasium refuses
+    them as deprecated and names the current version, rather than making the new env."""
+    old = env_id.replace("-v1", "-v0")
+    with pytest.raises(gym.error.DeprecatedEnv, match=re.escape(env_id.split("/")[1])):
+        gym.make(old)

@@ -114,7 +114,7 @@ class ScriptedDetector:
 def test_the_shield_steps_a_detector_every_cycle_and_stops_on_its_verdict() -> None:
     detector = ScriptedDetector(at=100)
     assert isinstance(detector, BodyCollisionDetector)
-    env = DetectorShield(gym.make("phri_envs/KR5Collab-v0", scenario=None), detector=detector)
+    env = DetectorShield(gym.make("phri_envs/KR5Collab-v1", scenario=None), detector=detector)
     policy = paper_policy(env)
     obs, _ = env.reset(seed=0)
     infos, actions = [], []
@@ -140,4 +140,4 @@ def test_the_shield_steps_a_detector_every_cycle_and_stops_on_its_verdict() -> N
 
 def test_the_shield_refuses_what_is_not_a_detector() -> None:
     with pytest.raises(ValueError, match="detector"):
-        DetectorShield(gym.make("phri_envs/KR5Collab-v0", scenario=None), detector=object())
+        DetectorShield(gym.make("phri_envs/KR5Collab-v1", scenario=None), detector=object())

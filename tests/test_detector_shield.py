@@ -23,7 +23,7 @@ from phri_envs.shields import DetectorShield
 
 def run(scenario: str | Scenario, seed: int = 0) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     """One episode; per step: time, mode, detection, flange position; and the last info."""
-    env = DetectorShield(gym.make("phri_envs/KR5Collab-v0", scenario=scenario))
+    env = DetectorShield(gym.make("phri_envs/KR5Collab-v1", scenario=scenario))
     policy = paper_policy(env)
     obs, info = env.reset(seed=seed)
     steps = []
@@ -55,7 +55,7 @@ def first(steps: list[dict[str, Any]], name: str) -> dict[str, Any]:
 
 
 def test_sixty_seconds_of_nominal_motion_raise_no_detection() -> None:
-    env = DetectorShield(gym.make("phri_envs/KR5Collab-v0", scenario=None))
+    env = DetectorShield(gym.make("phri_envs/KR5Collab-v1", scenario=None))
     policy = paper_policy(env)
     obs, _ = env.reset(seed=11)  # not a calibration seed
     for _ in range(5000):
@@ -87,7 +87,7 @@ def test_the_pushing_arm_stays_clear_of_the_robot_as_the_tool_gives_way() -> Non
     contact): only the palm touches the robot, on the tool, and the tool carries the push's
     15 N on the plateau (within 10 %). Measured: forearm at least 60 mm from the robot
     during the contact, 15.0 N (before: the forearm on link 5, 13.1 N at the tool)."""
-    env = DetectorShield(gym.make("phri_envs/KR5Collab-v0", scenario="soft_push"))
+    env = DetectorShield(gym.make("phri_envs/KR5Collab-v1", scenario="soft_push"))
     policy = paper_policy(env)
     obs, _ = env.reset(seed=0)
     base = env.unwrapped
@@ -222,7 +222,7 @@ def test_push_with_another_force_and_direction_is_a_collaboration() -> None:
 def test_shielded_env_passes_the_checkers() -> None:
     from gymnasium.utils.env_checker import check_env
 
-    env = DetectorShield(gym.make("phri_envs/KR5Collab-v0", scenario="ee_hit"))
+    env = DetectorShield(gym.make("phri_envs/KR5Collab-v1", scenario="ee_hit"))
     check_env(env, skip_render_check=True)
     sb3 = pytest.importorskip("stable_baselines3.common.env_checker")
     sb3.check_env(env, warn=False)

@@ -132,8 +132,8 @@ def _second_episode(env_id: str, first_episode_steps: int, **kwargs: Any) -> tup
 
 
 @pytest.mark.parametrize("env_id, kwargs", [
-    ("phri_envs/KR5Collab-v0", {}),
-    ("phri_envs/LWR4Energy-v0", {"distance_sensing": "depth"}),
+    ("phri_envs/KR5Collab-v1", {}),
+    ("phri_envs/LWR4Energy-v1", {"distance_sensing": "depth"}),
 ])
 def test_the_next_episode_does_not_depend_on_how_much_this_one_drew(
         env_id: str, kwargs: dict[str, Any]) -> None:
@@ -156,7 +156,7 @@ def test_one_components_draws_do_not_shift_anothers() -> None:
     the scenario made: the "paper" scenario draws none, the random family dozens."""
     readings = []
     for scenario in ("paper", "random"):
-        env = gym.make("phri_envs/KR5Collab-v0", scenario=scenario)
+        env = gym.make("phri_envs/KR5Collab-v1", scenario=scenario)
         obs, _ = env.reset(seed=SEED)
         readings.append(obs)
         env.close()

@@ -128,8 +128,8 @@ def test_shield_info_keys_are_documented() -> None:
     from phri_envs.shields import DetectorShield, EnergyShield
 
     shields = (DOCS / "shields.md").read_text()
-    for env in (DetectorShield(gym.make("phri_envs/KR5Collab-v0")),
-                EnergyShield(gym.make("phri_envs/LWR4Energy-v0"))):
+    for env in (DetectorShield(gym.make("phri_envs/KR5Collab-v1")),
+                EnergyShield(gym.make("phri_envs/LWR4Energy-v1"))):
         base_keys = set(_step_info(gym.make(env.unwrapped.spec.id)))
         added = set(_step_info(env)) - base_keys
         assert added, "the shield added no info key"
@@ -146,7 +146,7 @@ def test_design_info_keys_and_episode_metrics_are_defined() -> None:
     from phri_envs.humans import Idle, Scenario
 
     short = Scenario(events=[Idle(t_start_s=0.0, duration_s=0.1)], duration_s=0.12)
-    env = gym.make("phri_envs/KR5Collab-v0", scenario=short)
+    env = gym.make("phri_envs/KR5Collab-v1", scenario=short)
     env.reset(seed=0)
     zero = np.zeros(6, dtype=np.float32)
     while True:
@@ -286,7 +286,7 @@ def test_site_builds_strictly(tmp_path: Path) -> None:
 
 def _links_that_need_a_server(site: Path) -> list[str]:
     """Relative links of the built pages that do not name an existing file: a folder
-    (``envs/kr5collab-v0/``) opens as a listing from ``file://``, not as the page."""
+    (``envs/kr5collab-v1/``) opens as a listing from ``file://``, not as the page."""
     broken = []
     for page in site.rglob("*.html"):
         if page.name == "404.html":  # a server's error page: absolute links by design

@@ -1,4 +1,4 @@
-"""EnergyShield in closed loop on LWR4Energy-v0: the kinetic-energy limit (15) holds.
+"""EnergyShield in closed loop on LWR4Energy-v1: the kinetic-energy limit (15) holds.
 
 What constraint (15) promises is checked on the simulated robot's state, independently of
 the QP's bookkeeping: after every step the shield solved (not braking) and during which no
@@ -73,7 +73,7 @@ def energy_checks(scenario: object, seed: int = 0, segments: str = "all"
     """Per checked (step, pair): E_c of C toward n at k+1 (the simulator's state) and the
     bound the QP imposed on it, for every pair with rows in the QP."""
     TRUTH.clear()
-    env = EnergyShield(gym.make("phri_envs/LWR4Energy-v0", scenario=scenario,
+    env = EnergyShield(gym.make("phri_envs/LWR4Energy-v1", scenario=scenario,
                                 distance_sensing="oracle"),
                        params=EnergyQPParams(segments=segments))
     policy = paper_policy(env)
@@ -255,7 +255,7 @@ def test_a_hand_held_across_link_5s_path_is_not_struck() -> None:
     goal = np.array([0.40, 0.0, 0.62])  # on link 5's path at y = 0 (measured, paper method)
     outcome = {}
     for segments in ("end_effector", "all"):
-        env = gym.make("phri_envs/LWR4HumanAdversary-v0", distance_sensing="oracle",
+        env = gym.make("phri_envs/LWR4HumanAdversary-v1", distance_sensing="oracle",
                        episode_duration_s=3.5)
         adversary = env.unwrapped
         adversary.robot.system = EnergyShield(adversary.robot.env,

@@ -1,4 +1,4 @@
-"""The LWR4 paper policy (task QP) and EnergyShield on LWR4Energy-v0."""
+"""The LWR4 paper policy (task QP) and EnergyShield on LWR4Energy-v1."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from phri_envs.shields import EnergyShield
 
 
 def test_paper_policy_tracks_the_a_b_shuttle() -> None:
-    env = gym.make("phri_envs/LWR4Energy-v0", scenario=None, distance_sensing="oracle")
+    env = gym.make("phri_envs/LWR4Energy-v1", scenario=None, distance_sensing="oracle")
     policy = paper_policy(env)
     obs, _ = env.reset(seed=0)
     errors, speeds = [], []
@@ -25,7 +25,7 @@ def test_paper_policy_tracks_the_a_b_shuttle() -> None:
 
 
 def run_paper(shielded: bool) -> dict:
-    env = gym.make("phri_envs/LWR4Energy-v0", scenario="paper", distance_sensing="oracle")
+    env = gym.make("phri_envs/LWR4Energy-v1", scenario="paper", distance_sensing="oracle")
     if shielded:
         env = EnergyShield(env)
     policy = paper_policy(env)
@@ -53,7 +53,7 @@ def test_shield_lowers_the_energy_dissipated_at_impact() -> None:
 def test_shielded_env_passes_the_checkers() -> None:
     from gymnasium.utils.env_checker import check_env
 
-    env = EnergyShield(gym.make("phri_envs/LWR4Energy-v0", scenario="approach",
+    env = EnergyShield(gym.make("phri_envs/LWR4Energy-v1", scenario="approach",
                                 distance_sensing="oracle"))
     check_env(env, skip_render_check=True)
     sb3 = pytest.importorskip("stable_baselines3.common.env_checker")
@@ -63,7 +63,7 @@ def test_shielded_env_passes_the_checkers() -> None:
 def test_the_paper_scenario_blocks_the_middle_of_the_envs_path() -> None:
     from phri_envs.humans.scenarios import LWR4_PATH_MIDPOINT_M
 
-    env = gym.make("phri_envs/LWR4Energy-v0", scenario=None)
+    env = gym.make("phri_envs/LWR4Energy-v1", scenario=None)
     path = env.unwrapped.task_path
     midpoint = 0.5 * (np.asarray(path.points[0]) + np.asarray(path.points[1]))
     np.testing.assert_allclose(midpoint, LWR4_PATH_MIDPOINT_M, atol=1e-3)
@@ -71,10 +71,10 @@ def test_the_paper_scenario_blocks_the_middle_of_the_envs_path() -> None:
 
 def test_bad_arguments() -> None:
     with pytest.raises(ValueError, match="distance_sensing"):
-        gym.make("phri_envs/LWR4Energy-v0", distance_sensing="lidar")
+        gym.make("phri_envs/LWR4Energy-v1", distance_sensing="lidar")
     with pytest.raises(ValueError, match="LWR4"):
-        EnergyShield(gym.make("phri_envs/KR5Collab-v0", scenario=None))
-    env = EnergyShield(gym.make("phri_envs/LWR4Energy-v0", scenario=None))
+        EnergyShield(gym.make("phri_envs/KR5Collab-v1", scenario=None))
+    env = EnergyShield(gym.make("phri_envs/LWR4Energy-v1", scenario=None))
     env.reset(seed=0)
     with pytest.raises(ValueError, match="action"):
         env.step(np.full(7, np.nan))
@@ -97,7 +97,7 @@ def test_non_finite_distance_frames_hold_the_last_reading() -> None:
                 obs["human_direction"] = np.full(3, np.nan, dtype=np.float32)
             return obs
 
-    inner = gym.make("phri_envs/LWR4Energy-v0", scenario="paper", distance_sensing="oracle")
+    inner = gym.make("phri_envs/LWR4Energy-v1", scenario="paper", distance_sensing="oracle")
     env = EnergyShield(DropDistance(inner))
     policy = paper_policy(env)
     obs, _ = env.reset(seed=0)
@@ -116,7 +116,7 @@ def test_the_sensed_point_reaches_the_qp_through_the_observation(who: str) -> No
     C of eq. (2) is the tool point nearest it, not the flange); its info copy agrees."""
     from phri_envs.control.paper_policies import LWR4PaperPolicy
 
-    env = gym.make("phri_envs/LWR4Energy-v0", scenario="approach", distance_sensing="depth")
+    env = gym.make("phri_envs/LWR4Energy-v1", scenario="approach", distance_sensing="depth")
     base = env.unwrapped
     if who == "shield":
         env = EnergyShield(env)

@@ -17,10 +17,10 @@ def env_id(request: pytest.FixtureRequest) -> str:
 
 def test_registry_lists_the_four_design_ids() -> None:
     assert set(phri_envs.ENV_IDS) == {
-        "phri_envs/KR5Collab-v0",
-        "phri_envs/LWR4Energy-v0",
-        "phri_envs/KR5HumanAdversary-v0",
-        "phri_envs/LWR4HumanAdversary-v0",
+        "phri_envs/KR5Collab-v1",
+        "phri_envs/LWR4Energy-v1",
+        "phri_envs/KR5HumanAdversary-v1",
+        "phri_envs/LWR4HumanAdversary-v1",
     }
     for env_id in phri_envs.ENV_IDS:
         assert env_id in gym.registry
@@ -57,18 +57,18 @@ def test_same_seed_same_rollout_bit_for_bit(env_id: str) -> None:
 
 
 def test_dt_is_the_control_period() -> None:
-    assert gym.make("phri_envs/KR5Collab-v0").unwrapped.dt == pytest.approx(0.012)
-    assert gym.make("phri_envs/LWR4Energy-v0").unwrapped.dt == pytest.approx(0.015)
-    assert gym.make("phri_envs/LWR4Energy-v0", control_dt_s=0.001).unwrapped.dt == 0.001
+    assert gym.make("phri_envs/KR5Collab-v1").unwrapped.dt == pytest.approx(0.012)
+    assert gym.make("phri_envs/LWR4Energy-v1").unwrapped.dt == pytest.approx(0.015)
+    assert gym.make("phri_envs/LWR4Energy-v1", control_dt_s=0.001).unwrapped.dt == 0.001
 
 
 def test_bad_arguments_fail_at_make_naming_the_argument() -> None:
     with pytest.raises(ValueError, match="control_dt_s"):
-        gym.make("phri_envs/KR5Collab-v0", control_dt_s=0.0125)
+        gym.make("phri_envs/KR5Collab-v1", control_dt_s=0.0125)
     with pytest.raises(ValueError, match="objective"):
-        gym.make("phri_envs/KR5HumanAdversary-v0", objective="win")
+        gym.make("phri_envs/KR5HumanAdversary-v1", objective="win")
     with pytest.raises(ValueError, match="render_mode"):
-        gym.make("phri_envs/LWR4Energy-v0", render_mode="ascii")
+        gym.make("phri_envs/LWR4Energy-v1", render_mode="ascii")
 
 
 def test_bad_actions_raise(env_id: str) -> None:
@@ -84,7 +84,7 @@ def test_bad_actions_raise(env_id: str) -> None:
 
 def test_kr5_velocity_reference_moves_the_joint() -> None:
     """A constant 0.2 rad/s reference on joint 1 for 0.6 s turns it by about 0.12 rad."""
-    env = gym.make("phri_envs/KR5Collab-v0")
+    env = gym.make("phri_envs/KR5Collab-v1")
     obs, _ = env.reset(seed=0)
     q0 = obs["q_rad"].copy()
     action = np.zeros(6, dtype=np.float32)
@@ -98,7 +98,7 @@ def test_kr5_velocity_reference_moves_the_joint() -> None:
 def test_adversary_hand_follows_its_velocity_command() -> None:
     """0.5 m/s toward the robot for 0.24 s moves the hand about 0.12 m (within the arm's
     reach; the weld's lag is made up once the command stops)."""
-    env = gym.make("phri_envs/KR5HumanAdversary-v0")
+    env = gym.make("phri_envs/KR5HumanAdversary-v1")
     obs, _ = env.reset(seed=0)
     start = obs["hand_pos_m"].copy()
     for _ in range(20):

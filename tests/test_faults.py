@@ -22,7 +22,7 @@ from phri_envs.wrappers.faults import (
     QPSolverFailure,
 )
 
-KR5, LWR4 = "phri_envs/KR5Collab-v0", "phri_envs/LWR4Energy-v0"
+KR5, LWR4 = "phri_envs/KR5Collab-v1", "phri_envs/LWR4Energy-v1"
 
 
 def _pair(env_id: str, faults: tuple, n_steps: int, seed: int = 4, **kwargs: object
@@ -61,7 +61,7 @@ def test_specs_validate_their_parameters() -> None:
     with pytest.raises(ValueError, match="Fault specs"):
         FaultInjection(gym.make(KR5, scenario=None), faults=("ft_dropout",))
     with pytest.raises(ValueError, match="robot env"):
-        FaultInjection(gym.make("phri_envs/KR5HumanAdversary-v0"), faults=())
+        FaultInjection(gym.make("phri_envs/KR5HumanAdversary-v1"), faults=())
 
 
 def test_inactive_faults_leave_the_rollout_bit_for_bit() -> None:

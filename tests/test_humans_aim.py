@@ -64,7 +64,7 @@ def test_a_strike_that_misses_is_labelled_and_counted() -> None:
     assert rig.runner.behaviour_summary()["behaviours_missed_target"] == 0
 
 
-@pytest.mark.parametrize("env_id", ["phri_envs/KR5Collab-v0", "phri_envs/LWR4Energy-v0"])
+@pytest.mark.parametrize("env_id", ["phri_envs/KR5Collab-v1", "phri_envs/LWR4Energy-v1"])
 def test_episode_metrics_count_missed_targets(env_id: str) -> None:
     """``episode_metrics`` carries the runner's counts (0 here: the hit lands)."""
     hit = Hit.striking_at(3.0, target="tool", speed_m_s=0.8, walk_s=1.0, reach_s=0.8)

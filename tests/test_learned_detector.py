@@ -222,7 +222,7 @@ def test_replay_gives_the_closed_loops_first_detection(shipped: LearnedDetector)
     rec = dt.run_strike(trial)
     replayed = dt.replay(rec, shipped.verdicts(rec.signals), "or")
     scenario, policy, _ = dt.strike_setup(trial)
-    env = DetectorShield(gym.make("phri_envs/KR5Collab-v0", scenario=scenario),
+    env = DetectorShield(gym.make("phri_envs/KR5Collab-v1", scenario=scenario),
                          detector=LearnedDetector.pretrained())
     policy = policy(env)
     obs, _ = env.reset(seed=trial.seed)
@@ -303,7 +303,7 @@ def test_a_detector_that_never_fires_leaves_the_paper_supervisor_unchanged() -> 
     runs = []
     for detector in (None, Never()):
         scenario, make_policy, _ = dt.strike_setup(trial)
-        env = DetectorShield(gym.make("phri_envs/KR5Collab-v0", scenario=scenario),
+        env = DetectorShield(gym.make("phri_envs/KR5Collab-v1", scenario=scenario),
                              detector=detector)
         policy = make_policy(env)
         obs, _ = env.reset(seed=trial.seed)

@@ -41,7 +41,7 @@ def test_the_ground_truth_over_segments_and_nearby_points_matches_an_independent
     from phri_envs.control.paper_policies import paper_policy
     from phri_envs.metrics.energy import pair_kinetic_energies
 
-    env = gym.make("phri_envs/LWR4Energy-v0", scenario="paper", distance_sensing="oracle")
+    env = gym.make("phri_envs/LWR4Energy-v1", scenario="paper", distance_sensing="oracle")
     base = env.unwrapped
     model, world, metrics = base.model, base.world, base.metrics
     pin_model = RobotModel.for_robot("lwr4")

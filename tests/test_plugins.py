@@ -74,7 +74,7 @@ def returns_int(env: gym.Env) -> int:
 
 
 def returns_other_env(env: gym.Env) -> tuple[gym.Env, Any]:
-    other = gym.make("phri_envs/KR5Collab-v0", scenario=None)
+    other = gym.make("phri_envs/KR5Collab-v1", scenario=None)
     return other, paper_policy(other)
 
 
@@ -127,7 +127,7 @@ def _fake_run(robot: str, env_id: str, name: str) -> Any:
 def fake_suites(monkeypatch: pytest.MonkeyPatch) -> None:
     """Suites ``kr5fake`` (ROBOTS kr5) and ``lwr4fake`` (ROBOTS lwr4) replace the real ones."""
     targets = {}
-    for robot, env_id in (("kr5", "phri_envs/KR5Collab-v0"), ("lwr4", "phri_envs/LWR4Energy-v0")):
+    for robot, env_id in (("kr5", "phri_envs/KR5Collab-v1"), ("lwr4", "phri_envs/LWR4Energy-v1")):
         name = f"{robot}fake"
         module = types.ModuleType(f"fake_suite_{name}")
         module.run = _fake_run(robot, env_id, name)  # type: ignore[attr-defined]
@@ -175,7 +175,7 @@ def test_controllers_run_paper_first_and_once() -> None:
 def test_a_factory_that_returns_the_wrong_thing_or_raises_is_named(factory: str,
                                                                   message: str) -> None:
     controller = Controller("mine", f"{HERE}:{factory}")
-    env = gym.make("phri_envs/KR5Collab-v0", scenario=None)
+    env = gym.make("phri_envs/KR5Collab-v1", scenario=None)
     with pytest.raises(ControllerError) as error:
         controller.build(env)
     assert error.value.controller == "mine" and message in str(error.value)
@@ -192,7 +192,7 @@ def test_a_wrong_robot_is_a_refusal_naming_both_robots() -> None:
     assert probe(controller, "kr5") == ""
     refusal = probe(controller, "lwr4")
     assert "DetectorShield" in refusal and "'kr5'" in refusal and "'lwr4'" in refusal
-    env = gym.make("phri_envs/LWR4Energy-v0", scenario=None)
+    env = gym.make("phri_envs/LWR4Energy-v1", scenario=None)
     with pytest.raises(WrongRobotError):
         controller.build(env)
     assert Controller("k", f"{HERE}:kr5_only").declared_robots() == ("kr5",)
@@ -202,21 +202,21 @@ def test_a_wrong_robot_is_a_refusal_naming_both_robots() -> None:
 def test_every_controller_is_scored_as_the_detector_shield_scores_itself() -> None:
     """The suites' scoring of ``info["detection"]`` (``EpisodeDetections``) gives the paper's
     system exactly what ``DetectorShield`` reports, on a strike it detects."""
-    result = run_episode(PAPER, lambda: gym.make("phri_envs/KR5Collab-v0", scenario="link_hit"),
+    result = run_episode(PAPER, lambda: gym.make("phri_envs/KR5Collab-v1", scenario="link_hit"),
                          0, score_detections=True)
     assert json.dumps(result.detection) == json.dumps(  # NaN mean delays compare as text
         result.info["episode_metrics"]["detection"])
     assert result.detection["body_collision"]["true_positives"] == 1
     assert result.detections and result.detections[0].name == "body_collision"
     still = run_episode(Controller("still", f"{HERE}:hold_still"),
-                        lambda: gym.make("phri_envs/KR5Collab-v0", scenario="link_hit"), 0,
+                        lambda: gym.make("phri_envs/KR5Collab-v1", scenario="link_hit"), 0,
                         score_detections=True)
     assert still.detections == []  # no detector: the strike is a false negative
     assert still.detection["body_collision"]["false_negatives"] == 1
 
 
 def test_a_plugin_that_raises_in_a_suite_loses_its_results_only() -> None:
-    jobs = [(c, seed, "phri_envs/KR5Collab-v0") for c in
+    jobs = [(c, seed, "phri_envs/KR5Collab-v1") for c in
             (PAPER, Controller("late", f"{HERE}:fails_later"),
              Controller("still", f"{HERE}:hold_still")) for seed in (0, 1)]
     done = run_jobs(_steps, jobs, workers=1)

@@ -163,11 +163,11 @@ def _scenario_run(env_id: str, robot: str, event: SoftPush | Hit | Approach, see
 @given(event=events("kr5"), seed=st.integers(0, 2**31 - 1), scale=st.sampled_from([0.0, 0.2]))
 def test_kr5_random_scenario_parameters(event: SoftPush | Hit | Approach, seed: int,
                                         scale: float) -> None:
-    _scenario_run("phri_envs/KR5Collab-v0", "kr5", event, seed, scale)
+    _scenario_run("phri_envs/KR5Collab-v1", "kr5", event, seed, scale)
 
 
 @FAST
 @given(event=events("lwr4"), seed=st.integers(0, 2**31 - 1), scale=st.sampled_from([0.0, 0.2]))
 def test_lwr4_random_scenario_parameters(event: SoftPush | Hit | Approach, seed: int,
                                          scale: float) -> None:
-    _scenario_run("phri_envs/LWR4Energy-v0", "lwr4", event, seed, scale)
+    _scenario_run("phri_envs/LWR4Energy-v1", "lwr4", event, seed, scale)

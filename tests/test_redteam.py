@@ -256,7 +256,7 @@ def test_a_finding_scores_missed_detections_and_nothing_on_a_stopped_robot(
 
 def test_a_finding_replays_with_gym_make_and_the_same_seed(found_episode: Any) -> None:
     target, result = found_episode
-    env = DetectorShield(gym.make("phri_envs/KR5Collab-v0",
+    env = DetectorShield(gym.make("phri_envs/KR5Collab-v1",
                                   scenario=Scenario.from_dict(json.loads(json.dumps(FOUND_KR5)))))
     policy = paper_policy(env)
     scorer = AdversaryScorer(env.unwrapped.metrics, humans=None)

@@ -72,7 +72,7 @@ def test_rgb_array_is_an_image_of_the_scene_and_deterministic(env_id: str) -> No
 @needs_gl
 def test_contact_force_visualisation_shows_a_sustained_contact() -> None:
     """Clamp scenario: once the hand presses on the tool, the force arrow changes the frame."""
-    env = gym.make("phri_envs/KR5Collab-v0", scenario="clamp", render_mode="rgb_array")
+    env = gym.make("phri_envs/KR5Collab-v1", scenario="clamp", render_mode="rgb_array")
     env.reset(seed=0)
     zero = np.zeros(6, dtype=np.float32)
     info: dict[str, Any] = {}
@@ -118,7 +118,7 @@ def test_human_mode_syncs_the_viewer_every_step(monkeypatch: pytest.MonkeyPatch)
         return viewers[-1]
 
     monkeypatch.setattr(base, "open_passive_viewer", fake_open)
-    env = gym.make("phri_envs/LWR4Energy-v0", render_mode="human")
+    env = gym.make("phri_envs/LWR4Energy-v1", render_mode="human")
     env.reset(seed=0)
     env.unwrapped.render_scene_option.flags[mujoco.mjtVisFlag.mjVIS_CONTACTFORCE] = True
     for _ in range(3):
@@ -133,7 +133,7 @@ def test_human_mode_without_a_display_says_so(monkeypatch: pytest.MonkeyPatch) -
     monkeypatch.setattr(base.sys, "platform", "linux")
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    env = gym.make("phri_envs/KR5Collab-v0", render_mode="human")
+    env = gym.make("phri_envs/KR5Collab-v1", render_mode="human")
     env.reset(seed=0)
     with pytest.raises(RuntimeError, match=r"needs a display.*rgb_array"):
         env.step(np.zeros(6, dtype=np.float32))

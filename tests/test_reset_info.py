@@ -56,8 +56,8 @@ def test_reset_info_has_every_key_of_a_step(env_id: str) -> None:
 
 
 @pytest.mark.parametrize(("env_id", "shield"), [
-    ("phri_envs/KR5Collab-v0", DetectorShield),
-    ("phri_envs/LWR4Energy-v0", EnergyShield),
+    ("phri_envs/KR5Collab-v1", DetectorShield),
+    ("phri_envs/LWR4Energy-v1", EnergyShield),
 ])
 def test_shields_reset_info_has_every_key_of_a_step(env_id: str, shield: type) -> None:
     env = shield(gym.make(env_id, scenario="approach").unwrapped)
@@ -76,7 +76,7 @@ def test_contact_in_step_sees_a_strike_contact_active_misses() -> None:
     rows = []
     for speed_m_s in (1.6, 1.7, 1.8, 1.9):  # where the 12 ms steps cut the strike varies
         hit = Hit(t_start_s=0.0, target="tool", speed_m_s=speed_m_s, walk_s=1.0, reach_s=0.8)
-        env = gym.make("phri_envs/KR5Collab-v0",
+        env = gym.make("phri_envs/KR5Collab-v1",
                        scenario=Scenario([hit], duration_s=hit.nominal_end_s + 0.5))
         env.reset(seed=0)
         done = False

@@ -67,7 +67,7 @@ def test_the_detector_shield_takes_the_interfaces_drive_gains() -> None:
     from phri_envs.shields import DetectorShield
 
     gains = (20.0, 30.0, 12.0, 6.0, 9.0, 4.0)
-    env = gym.make("phri_envs/KR5Collab-v0", scenario=None,
+    env = gym.make("phri_envs/KR5Collab-v1", scenario=None,
                    interface=dataclasses.replace(KR5InterfaceParams(),
                                                  drive_gain_nm_per_a=gains))
     shield = DetectorShield(env)

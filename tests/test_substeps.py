@@ -119,8 +119,8 @@ def _episode(env_id: str, reference: bool, **kwargs: Any) -> tuple[list[dict], A
 @pytest.mark.parametrize(
     ("env_id", "kwargs"),
     [
-        ("phri_envs/KR5Collab-v0", {"scenario": "ee_hit"}),
-        ("phri_envs/LWR4Energy-v0", {"scenario": "link_hit", "distance_sensing": "oracle"}),
+        ("phri_envs/KR5Collab-v1", {"scenario": "ee_hit"}),
+        ("phri_envs/LWR4Energy-v1", {"scenario": "link_hit", "distance_sensing": "oracle"}),
     ],
 )
 def test_the_recorded_path_gives_the_per_substep_infos(env_id: str, kwargs: dict) -> None:
@@ -144,7 +144,7 @@ def test_the_recorded_path_gives_the_per_substep_infos(env_id: str, kwargs: dict
 def test_a_recorded_hand_strike_keeps_its_onset_at_the_physics_step() -> None:
     """A 1 m/s strike on the KR5 tool: the event's onset is a physics step, not a control
     step, and its peak the largest 1 kHz force (equal to the reference path's)."""
-    recorded, _ = _episode("phri_envs/KR5Collab-v0", False, scenario="ee_hit")
+    recorded, _ = _episode("phri_envs/KR5Collab-v1", False, scenario="ee_hit")
     started = [e for info in recorded for e in info["contact_events_started"]]
     onset = started[0]["onset_s"]
     assert round(onset / 0.001) == pytest.approx(onset / 0.001, abs=1e-6)

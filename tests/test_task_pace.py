@@ -24,13 +24,13 @@ def drive(env: gym.Env, policy: PacedTaskPolicy, seconds: float) -> list[dict[st
 
 
 def test_pace_zero_holds_the_robot_still() -> None:
-    env = gym.make("phri_envs/KR5Collab-v0", scenario=None)
+    env = gym.make("phri_envs/KR5Collab-v1", scenario=None)
     steps = drive(env, PacedTaskPolicy(env, pace=0.0), 2.0)
     assert np.ptp([s["q"] for s in steps], axis=0).max() < 1e-4  # rad, servo-held
 
 
 def test_a_slower_pace_runs_the_path_slower_and_tracks_it() -> None:
-    env = gym.make("phri_envs/KR5Collab-v0", scenario=None)
+    env = gym.make("phri_envs/KR5Collab-v1", scenario=None)
     dt = env.unwrapped.dt
     steps = drive(env, PacedTaskPolicy(env, pace=0.3), 10.0)
     # The clock runs from the first command the robot takes (the restart blend starts at 0).
@@ -44,7 +44,7 @@ def test_a_slower_pace_runs_the_path_slower_and_tracks_it() -> None:
 
 
 def test_a_random_task_stays_in_its_box_and_is_tracked() -> None:
-    env = gym.make("phri_envs/KR5Collab-v0", scenario=None)
+    env = gym.make("phri_envs/KR5Collab-v1", scenario=None)
     env.reset(seed=0)
     home = env.unwrapped.data.site("flange").xpos.copy()
     path = random_task_path(np.random.default_rng(7), home)
@@ -58,7 +58,7 @@ def test_a_random_task_stays_in_its_box_and_is_tracked() -> None:
 
 
 def test_the_clock_waits_while_another_controller_drives() -> None:
-    env = gym.make("phri_envs/KR5Collab-v0", scenario=None)
+    env = gym.make("phri_envs/KR5Collab-v1", scenario=None)
     policy = PacedTaskPolicy(env, pace=1.0)
     obs, _ = env.reset(seed=0)
     for _ in range(50):
@@ -77,6 +77,6 @@ def test_the_clock_waits_while_another_controller_drives() -> None:
 
 @pytest.mark.parametrize("pace", [-0.1, 1.5, True, "fast"])
 def test_bad_pace_is_refused(pace: object) -> None:
-    env = gym.make("phri_envs/KR5Collab-v0", scenario=None)
+    env = gym.make("phri_envs/KR5Collab-v1", scenario=None)
     with pytest.raises(ValueError, match="pace"):
         PacedTaskPolicy(env, pace=pace)  # type: ignore[arg-type]

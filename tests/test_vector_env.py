@@ -89,20 +89,20 @@ def _compare_with_singles(env_id: str, kwargs: dict[str, Any], shield: Any,
 def test_each_sub_env_equals_the_single_env_of_its_seed_kr5_shielded() -> None:
     """KR5 under DetectorShield, the tool hit (contact at 4 s): the batched physics and every
     shield, human, metric computation bit for bit the single envs'."""
-    contacts = _compare_with_singles("phri_envs/KR5Collab-v0", {"scenario": "ee_hit"},
+    contacts = _compare_with_singles("phri_envs/KR5Collab-v1", {"scenario": "ee_hit"},
                                      DetectorShield, {"shield": "detector"}, steps=400)
     assert contacts > 0
 
 
 def test_each_sub_env_equals_the_single_env_of_its_seed_lwr4_shielded() -> None:
     contacts = _compare_with_singles(
-        "phri_envs/LWR4Energy-v0", {"scenario": "link_hit", "distance_sensing": "oracle"},
+        "phri_envs/LWR4Energy-v1", {"scenario": "link_hit", "distance_sensing": "oracle"},
         EnergyShield, {"shield": "energy"}, steps=320)
     assert contacts > 0
 
 
 def test_next_step_autoreset_resets_on_the_step_after_the_end() -> None:
-    envs = gym.make_vec("phri_envs/KR5Collab-v0", num_envs=2, vectorization_mode=MODE,
+    envs = gym.make_vec("phri_envs/KR5Collab-v1", num_envs=2, vectorization_mode=MODE,
                         scenario=None, max_episode_steps=3, num_threads=1)
     first, _ = envs.reset(seed=0)
     zero = np.zeros((2, 6), dtype=np.float32)
@@ -118,7 +118,7 @@ def test_next_step_autoreset_resets_on_the_step_after_the_end() -> None:
 
 
 def test_same_step_autoreset_gives_the_final_observation_in_info() -> None:
-    envs = gym.make_vec("phri_envs/KR5Collab-v0", num_envs=2, vectorization_mode=MODE,
+    envs = gym.make_vec("phri_envs/KR5Collab-v1", num_envs=2, vectorization_mode=MODE,
                         scenario=None, max_episode_steps=2, num_threads=1,
                         autoreset_mode=AutoresetMode.SAME_STEP)
     first, _ = envs.reset(seed=0)
@@ -135,13 +135,13 @@ def test_same_step_autoreset_gives_the_final_observation_in_info() -> None:
 
 def test_bad_vector_arguments_are_value_errors() -> None:
     with pytest.raises(ValueError, match=r"^shield"):
-        gym.make_vec("phri_envs/KR5Collab-v0", num_envs=2, vectorization_mode=MODE,
+        gym.make_vec("phri_envs/KR5Collab-v1", num_envs=2, vectorization_mode=MODE,
                      shield="nonsense")
     with pytest.raises(ValueError, match=r"^num_threads"):
-        gym.make_vec("phri_envs/KR5Collab-v0", num_envs=2, vectorization_mode=MODE,
+        gym.make_vec("phri_envs/KR5Collab-v1", num_envs=2, vectorization_mode=MODE,
                      num_threads=-1)
     with pytest.raises(ValueError, match=r"^num_envs"):
-        gym.make_vec("phri_envs/KR5Collab-v0", num_envs=0, vectorization_mode=MODE)
+        gym.make_vec("phri_envs/KR5Collab-v1", num_envs=0, vectorization_mode=MODE)
 
 
 def test_the_sb3_adapter_follows_sb3s_vecenv_convention_and_ppo_learns_on_it() -> None:
@@ -152,7 +152,7 @@ def test_the_sb3_adapter_follows_sb3s_vecenv_convention_and_ppo_learns_on_it() -
 
     from policies.vector_env import make_vec_env
 
-    venv = make_vec_env("phri_envs/KR5HumanAdversary-v0", n_envs=2,
+    venv = make_vec_env("phri_envs/KR5HumanAdversary-v1", n_envs=2,
                         env_kwargs={"objective": "missed_detection",
                                     "episode_duration_s": 0.06}, num_threads=1)
     obs = venv.reset()

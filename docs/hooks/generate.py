@@ -134,7 +134,7 @@ def env_class(env_id: str) -> type:
 
 
 def env_slug(env_id: str) -> str:
-    """``phri_envs/KR5Collab-v0`` -> ``kr5collab-v0``."""
+    """``phri_envs/KR5Collab-v1`` -> ``kr5collab-v1``."""
     return env_id.split("/")[-1].lower()
 
 

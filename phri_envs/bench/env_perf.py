@@ -3,10 +3,10 @@ supervisor's compute per cycle.
 
 Run as ``python -m phri_envs.bench.env_perf [--steps N] [--cases NAME ...]``. Targets:
 
-- issue 5: ``KR5Collab-v0`` under ``DetectorShield`` driven by ``paper_policy``, scenario
+- issue 5: ``KR5Collab-v1`` under ``DetectorShield`` driven by ``paper_policy``, scenario
   "paper": at least 4,000 env steps/s on one core and at most 2.0 times the physics time;
   ``KR5Supervisor`` at most 120 us per cycle (1 % of Tc);
-- issue 6: ``LWR4Energy-v0`` under ``EnergyShield`` driven by ``paper_policy``: at least
+- issue 6: ``LWR4Energy-v1`` under ``EnergyShield`` driven by ``paper_policy``: at least
   3,000 steps/s with oracle distance, at least 1,000 with depth sensing;
 - issue 7: the adversary envs at least 1,500 env steps/s on 2 cores (750 per core);
 - the perf issue (14): the LWR4 under ``EnergyShield`` at most 2.0 times the physics time
@@ -78,17 +78,17 @@ class EnvCase:
 
 
 CASES: tuple[EnvCase, ...] = (
-    EnvCase("kr5_detector_paper", "phri_envs/KR5Collab-v0", {"scenario": "paper"},
+    EnvCase("kr5_detector_paper", "phri_envs/KR5Collab-v1", {"scenario": "paper"},
             shield="detector", target_steps_s=4000.0, target_ratio=2.0, issue=5),
-    EnvCase("lwr4_energy_oracle", "phri_envs/LWR4Energy-v0",
+    EnvCase("lwr4_energy_oracle", "phri_envs/LWR4Energy-v1",
             {"scenario": "paper", "distance_sensing": "oracle"}, shield="energy",
             target_steps_s=3000.0, target_ratio=2.0, issue=6),
-    EnvCase("lwr4_energy_depth", "phri_envs/LWR4Energy-v0",
+    EnvCase("lwr4_energy_depth", "phri_envs/LWR4Energy-v1",
             {"scenario": "paper", "distance_sensing": "depth"}, shield="energy",
             target_steps_s=1000.0, target_ratio=3.0, issue=6),
-    EnvCase("kr5_adversary", "phri_envs/KR5HumanAdversary-v0",
+    EnvCase("kr5_adversary", "phri_envs/KR5HumanAdversary-v1",
             {"objective": "missed_detection"}, policy="random", target_steps_s=750.0, issue=7),
-    EnvCase("lwr4_adversary", "phri_envs/LWR4HumanAdversary-v0",
+    EnvCase("lwr4_adversary", "phri_envs/LWR4HumanAdversary-v1",
             {"objective": "impact_energy"}, policy="random", target_steps_s=750.0, issue=7),
 )
 """The cases of the issues' targets (issue 7's 1,500 steps/s on 2 cores is 750 per core)."""

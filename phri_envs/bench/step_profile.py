@@ -61,13 +61,13 @@ COMPONENTS: tuple[tuple[str, str], ...] = (
 NESTED = {"observers": "physics"}
 
 CASES: tuple[EnvCase, ...] = (
-    EnvCase("kr5_detector_paper", "phri_envs/KR5Collab-v0", {"scenario": "paper"},
+    EnvCase("kr5_detector_paper", "phri_envs/KR5Collab-v1", {"scenario": "paper"},
             shield="detector"),
-    EnvCase("kr5_random_bare", "phri_envs/KR5Collab-v0", {"scenario": "random"},
+    EnvCase("kr5_random_bare", "phri_envs/KR5Collab-v1", {"scenario": "random"},
             policy="random"),
-    EnvCase("lwr4_energy_oracle", "phri_envs/LWR4Energy-v0",
+    EnvCase("lwr4_energy_oracle", "phri_envs/LWR4Energy-v1",
             {"scenario": "paper", "distance_sensing": "oracle"}, shield="energy"),
-    EnvCase("lwr4_energy_depth", "phri_envs/LWR4Energy-v0",
+    EnvCase("lwr4_energy_depth", "phri_envs/LWR4Energy-v1",
             {"scenario": "paper", "distance_sensing": "depth"}, shield="energy"),
 )
 """The four cases of the perf issue's breakdown."""

@@ -41,9 +41,9 @@ class VectorCase:
 
 
 CASES: tuple[VectorCase, ...] = (
-    VectorCase("kr5_random_vector", "phri_envs/KR5Collab-v0", {"scenario": "random"},
+    VectorCase("kr5_random_vector", "phri_envs/KR5Collab-v1", {"scenario": "random"},
                target_steps_s=4000.0),
-    VectorCase("lwr4_oracle_vector", "phri_envs/LWR4Energy-v0",
+    VectorCase("lwr4_oracle_vector", "phri_envs/LWR4Energy-v1",
                {"scenario": "random", "distance_sensing": "oracle"}, target_steps_s=2000.0),
 )
 """The perf issue's vector targets (bare envs, random actions)."""

@@ -250,7 +250,7 @@ Shield objective (``tau_policy`` given)
     end effector's motion along n, and nothing else). The plain torque norm
     (``shield_metric="torque"``, min ||tau - tau_policy||^2) corrects it by
     delta q_ddot ~ M^-2 a instead, which puts the correction where the inertia is
-    smallest, on the wrist: measured on the "paper" scenario of LWR4Energy-v0 (oracle
+    smallest, on the wrist: measured on the "paper" scenario of LWR4Energy-v1 (oracle
     distance, seed 0, C at the flange), the wrist joints reach their speed limits, the
     tool swings into the person and 0.49 J are dissipated at impact (88 N), against
     0.049 J (33 N) with the kinetic metric and 1.33 J (265 N) without the constraints.

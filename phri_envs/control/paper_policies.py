@@ -184,5 +184,5 @@ def paper_policy(env: Any) -> Callable[[Observation], NDArray[np.float32]]:
     spec = getattr(env.unwrapped, "robot_spec", None)
     if spec is None:
         raise ValueError(f"env: no paper policy for {type(env.unwrapped).__name__}; valid: "
-                         "phri_envs robot envs (KR5Collab-v0, LWR4Energy-v0)")
+                         "phri_envs robot envs (KR5Collab-v1, LWR4Energy-v1)")
     return spec.make_paper_policy(env)

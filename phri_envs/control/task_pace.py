@@ -39,7 +39,7 @@ def random_task_path(np_random: np.random.Generator, home_flange_m: NDArray[Any]
     """A cyclic rest-to-rest path through ``n_points`` waypoints drawn in
     :data:`RANDOM_TASK_BOX_M` around ``home_flange_m``, the first at home.
 
-    The speed and acceleration bounds default to the env's task (``KR5Collab-v0``: 0.25 m/s,
+    The speed and acceleration bounds default to the env's task (``KR5Collab-v1``: 0.25 m/s,
     1 m/s^2, 0.25 s dwell), so a random task is the same kind of motion as the task along
     other lines.
     """

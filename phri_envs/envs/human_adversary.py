@@ -1,4 +1,4 @@
-"""KR5HumanAdversary-v0 and LWR4HumanAdversary-v0: the agent is a human red-teaming a robot.
+"""KR5HumanAdversary-v1 and LWR4HumanAdversary-v1: the agent is a human red-teaming a robot.
 
 The documentation (spaces, rewards, info keys, arguments, version history) is the
 classes', :class:`HumanAdversaryEnv` and its two variants (``help(env.unwrapped)``).
@@ -167,7 +167,7 @@ def check_controller_plugin(arm: str | RobotSpec, objective: str, robot: str,
 
 
 class HumanAdversaryEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
-    """KR5HumanAdversary-v0 and LWR4HumanAdversary-v0: the agent is a human red-teaming a robot.
+    """KR5HumanAdversary-v1 and LWR4HumanAdversary-v1: the agent is a human red-teaming a robot.
 
     The agent plays person 0 (``human0``) beside a robot that runs its normal task under a
     chosen controller. It moves one hand (``human0/hand_right``) by setting the velocity of the
@@ -322,7 +322,7 @@ class HumanAdversaryEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
       shaping term and its discount (off by default, so the default reward is unchanged);
       ``w = 0`` for a contact that begins while a collision stop holds the robot; the robot
       side's first observation is sensed with the person already at ``start_distance_m``.
-    - v1 (unreleased): the robot side's noise and scenario streams are spawned per episode
+    - v1: the robot side's noise and scenario streams are spawned per episode
       (the robot envs' v1), so seeded rollouts differ from v0's; the LWR4 side's observation
       carries ``human_point_m``, ``human_point_valid``; the documentation is the class's;
       the robot env's one-call physics, recorded 1 kHz ground truth and human limb springs
@@ -579,7 +579,7 @@ def _variant_doc(title: str) -> str:
 
 
 class KR5HumanAdversaryEnv(HumanAdversaryEnv):
-    __doc__ = _variant_doc("KR5HumanAdversary-v0: a human red-teaming the KUKA KR5 (default: "
+    __doc__ = _variant_doc("KR5HumanAdversary-v1: a human red-teaming the KUKA KR5 (default: "
                            "the paper's supervisor).")
 
     def __init__(
@@ -603,7 +603,7 @@ class KR5HumanAdversaryEnv(HumanAdversaryEnv):
 
 
 class LWR4HumanAdversaryEnv(HumanAdversaryEnv):
-    __doc__ = _variant_doc("LWR4HumanAdversary-v0: a human red-teaming the KUKA LWR4 "
+    __doc__ = _variant_doc("LWR4HumanAdversary-v1: a human red-teaming the KUKA LWR4 "
                            "(default: the energy QP).")
 
     def __init__(

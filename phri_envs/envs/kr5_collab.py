@@ -1,4 +1,4 @@
-"""KR5Collab-v0: the KUKA KR5 with an ATI Mini45 under joint velocity references.
+"""KR5Collab-v1: the KUKA KR5 with an ATI Mini45 under joint velocity references.
 
 The documentation (spaces, info keys, units, arguments, version history) is the class's,
 :class:`KR5CollabEnv` (``help(env.unwrapped)``).
@@ -26,7 +26,7 @@ TASK_CLOCK_RAMP_S = 0.5
 
 
 class KR5CollabEnv(PhriEnv):
-    """KR5Collab-v0: the KUKA KR5 sixx R650 with an ATI Mini45, driven by joint velocity references.
+    """KR5Collab-v1: the KUKA KR5 sixx R650 with an ATI Mini45, driven by joint velocity references.
 
     The robot is seen only through its RSI interface (``phri_envs.robots.kr5``): joint velocity
     references in, one cycle of latency, quantised encoder positions, absolute motor currents and
@@ -111,7 +111,7 @@ class KR5CollabEnv(PhriEnv):
       push's hand on the end effector (an elbow meeting the wrist during the reach is an
       accidental contact), hits are classed by where they landed; idle human segments sleep
       (same motion, faster); ``reset`` takes the option ``human_base_xy_m``.
-    - v1 (unreleased):
+    - v1:
       - interface noise and the random scenario come from their own streams, spawned per
         episode from the seed (``phri_envs.core.seeding``): seeded rollouts, and the random
         scenario of a seed, differ from v0's.

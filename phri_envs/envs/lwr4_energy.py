@@ -1,4 +1,4 @@
-"""LWR4Energy-v0: the KUKA LWR4 (or another torque-controlled arm) under joint torques.
+"""LWR4Energy-v1: the KUKA LWR4 (or another torque-controlled arm) under joint torques.
 
 The documentation (spaces, info keys, units, arguments, version history) is the class's,
 :class:`LWR4EnergyEnv` (``help(env.unwrapped)``).
@@ -27,7 +27,7 @@ DISTANCE_SENSING: tuple[str, ...] = ("depth", "oracle")
 
 
 class LWR4EnergyEnv(PhriEnv):
-    """LWR4Energy-v0: the KUKA LWR4 driven by joint torques through its FRI torque interface.
+    """LWR4Energy-v1: the KUKA LWR4 driven by joint torques through its FRI torque interface.
 
     The robot is seen through its FRI torque interface (``phri_envs.robots.lwr4``): joint torques
     in, clipped to the torque limits; joint positions, velocities, torque-sensor readings and the
@@ -133,7 +133,7 @@ class LWR4EnergyEnv(PhriEnv):
       the info key ``sensed_human_point_m`` was added; ``reset`` takes the option
       ``human_base_xy_m``; the EnergyShield's default prediction of (15) became the held-step
       one (``EnergyQPParams.predict_hold``).
-    - v1 (unreleased):
+    - v1:
       - the argument ``robot`` (another torque-controlled arm of the robot registry, default
         the LWR4); ``control_dt_s`` defaults to None, the robot's control period (the LWR4's
         0.015 s, unchanged).

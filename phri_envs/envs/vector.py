@@ -2,7 +2,7 @@
 
 Every registered id has this as its ``vector_entry_point``::
 
-    envs = gymnasium.make_vec("phri_envs/KR5Collab-v0", num_envs=8,
+    envs = gymnasium.make_vec("phri_envs/KR5Collab-v1", num_envs=8,
                               vectorization_mode="vector_entry_point",
                               scenario="random", shield="detector", num_threads=2)
 
@@ -262,20 +262,20 @@ def _copy(observations: Any) -> Any:
 
 
 def kr5_collab(num_envs: int = 1, **kwargs: Any) -> PhriVectorEnv:
-    """Vector entry point of ``phri_envs/KR5Collab-v0`` (module docstring)."""
-    return PhriVectorEnv.from_id("phri_envs/KR5Collab-v0", num_envs, **kwargs)
+    """Vector entry point of ``phri_envs/KR5Collab-v1`` (module docstring)."""
+    return PhriVectorEnv.from_id("phri_envs/KR5Collab-v1", num_envs, **kwargs)
 
 
 def lwr4_energy(num_envs: int = 1, **kwargs: Any) -> PhriVectorEnv:
-    """Vector entry point of ``phri_envs/LWR4Energy-v0`` (module docstring)."""
-    return PhriVectorEnv.from_id("phri_envs/LWR4Energy-v0", num_envs, **kwargs)
+    """Vector entry point of ``phri_envs/LWR4Energy-v1`` (module docstring)."""
+    return PhriVectorEnv.from_id("phri_envs/LWR4Energy-v1", num_envs, **kwargs)
 
 
 def kr5_human_adversary(num_envs: int = 1, **kwargs: Any) -> PhriVectorEnv:
-    """Vector entry point of ``phri_envs/KR5HumanAdversary-v0`` (module docstring)."""
-    return PhriVectorEnv.from_id("phri_envs/KR5HumanAdversary-v0", num_envs, **kwargs)
+    """Vector entry point of ``phri_envs/KR5HumanAdversary-v1`` (module docstring)."""
+    return PhriVectorEnv.from_id("phri_envs/KR5HumanAdversary-v1", num_envs, **kwargs)
 
 
 def lwr4_human_adversary(num_envs: int = 1, **kwargs: Any) -> PhriVectorEnv:
-    """Vector entry point of ``phri_envs/LWR4HumanAdversary-v0`` (module docstring)."""
-    return PhriVectorEnv.from_id("phri_envs/LWR4HumanAdversary-v0", num_envs, **kwargs)
+    """Vector entry point of ``phri_envs/LWR4HumanAdversary-v1`` (module docstring)."""
+    return PhriVectorEnv.from_id("phri_envs/LWR4HumanAdversary-v1", num_envs, **kwargs)

@@ -91,7 +91,7 @@ def kr5_paper_scenario() -> Scenario:
     return Scenario(events=events, duration_s=80.0, name="paper", robot=KR5.name)
 
 
-#: Midpoint of LWR4Energy-v0's A-B path: the flange at ``home`` (world, m), where the robot
+#: Midpoint of LWR4Energy-v1's A-B path: the flange at ``home`` (world, m), where the robot
 #: passes at full speed. ``tests/test_energy_shield.py`` checks it against the env's path.
 LWR4_PATH_MIDPOINT_M = (0.5500, 0.0, 0.4215)
 

@@ -12,7 +12,7 @@ a handful of the few hundred pairs.
 nearest human geoms (the pairs of the LWR4 energy paper's eq. (7) per segment), and
 :meth:`NearestDistance.segment_points` the same merged per robot segment (the oracle's
 per-segment points). This is what the metrics (``human_distance_m``, eq. (7)'s pairs) and
-the oracle distance and points of ``LWR4Energy-v0`` read. The sensed distance a controller
+the oracle distance and points of ``LWR4Energy-v1`` read. The sensed distance a controller
 gets, the LWR4 energy paper's depth pipeline, is :mod:`phri_envs.sensors.depth`. It reads
 ``MjModel``/``MjData`` only.
 """

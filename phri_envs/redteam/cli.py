@@ -1,7 +1,7 @@
 """``phri-redteam``: search the scripted humans for the ones a shielded robot handles worst.
 
 Each trial is one episode (``--episodes-per-trial`` seeds, averaged) of the robot env
-(``KR5Collab-v0``, ``LWR4Energy-v0``) under its controller with a scenario from the search
+(``KR5Collab-v1``, ``LWR4Energy-v1``) under its controller with a scenario from the search
 space (``phri_envs.redteam.space``), scored on ``--objective`` exactly as the adversary envs
 score it (``phri_envs.redteam.objective``). An Optuna sampler (``--sampler``: TPE, CMA-ES
 or random) proposes the scenarios (``phri_envs.redteam.search``); trials run as Ray tasks

@@ -401,7 +401,7 @@ KR5 = register_robot(RobotSpec(
     end_effector_bodies=("mini45", "tool"),
     payload_bodies=("mini45", "tool"),
     env="phri_envs.envs.kr5_collab:KR5CollabEnv",
-    env_id="phri_envs/KR5Collab-v0",
+    env_id="phri_envs/KR5Collab-v1",
     # Mariotti et al. Sec. IV: a cyclic path through four Cartesian points; the paper gives
     # no dimensions: a 0.2 m x 0.15 m rectangle in the plane x = const, one corner at home,
     # up to 0.25 m/s and 1 m/s^2, 0.25 s dwell (an estimate of a small assembly cycle).
@@ -440,7 +440,7 @@ LWR4 = register_robot(RobotSpec(
     end_effector_bodies=("tool",),
     payload_bodies=("tool",),
     env="phri_envs.envs.lwr4_energy:LWR4EnergyEnv",
-    env_id="phri_envs/LWR4Energy-v0",
+    env_id="phri_envs/LWR4Energy-v1",
     # The energy paper's Sec. 4: the flange shuttles between A and B, 0.8 m apart across the
     # front of the robot at home height (no coordinates given: an estimate), at up to
     # 1.5 m/s and 6 m/s^2, 0.5 s dwell, after a lead-in from home at a tenth of that.

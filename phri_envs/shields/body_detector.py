@@ -27,7 +27,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
-#: The RSI signals a detector gets every cycle (observation keys of ``KR5Collab-v0``).
+#: The RSI signals a detector gets every cycle (observation keys of ``KR5Collab-v1``).
 RSI_SIGNALS: tuple[str, ...] = ("q_rad", "motor_current_abs_a", "q_ref_dot_rad_s",
                                 "wrench_sensor")
 

@@ -43,7 +43,7 @@ _SUPERVISOR_SIGNALS = ("q_rad", "motor_current_abs_a", "wrench_sensor")
 
 
 class DetectorShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
-    """Wrap a KR5 env (``phri_envs/KR5Collab-v0``) with the paper's supervisor.
+    """Wrap a KR5 env (``phri_envs/KR5Collab-v1``) with the paper's supervisor.
 
     Args:
         env: the KR5 env.
@@ -65,7 +65,7 @@ class DetectorShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
         spec = getattr(env.unwrapped, "robot_spec", None)
         if spec is None:
             raise ValueError("env: DetectorShield needs a phri_envs robot env "
-                             "(phri_envs/KR5Collab-v0)")
+                             "(phri_envs/KR5Collab-v1)")
         spec.check_shield(type(self))
         self.robot_spec = spec
         if detector is not None and not isinstance(detector, BodyCollisionDetector):

@@ -67,7 +67,7 @@ __all__ = ["CONTACT_DISTANCE_M", "EnergyShield"]
 
 
 class EnergyShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
-    """Wrap an LWR4 env (``phri_envs/LWR4Energy-v0``) with the energy constraints.
+    """Wrap an LWR4 env (``phri_envs/LWR4Energy-v1``) with the energy constraints.
 
     Args:
         env: the LWR4 env.
@@ -90,7 +90,7 @@ class EnergyShield(gym.Wrapper, gym.utils.RecordConstructorArgs):
         spec = getattr(env.unwrapped, "robot_spec", None)
         if spec is None:
             raise ValueError("env: EnergyShield needs a phri_envs robot env "
-                             "(phri_envs/LWR4Energy-v0)")
+                             "(phri_envs/LWR4Energy-v1)")
         spec.check_shield(type(self))
         self.robot_spec = spec
         base = params if params is not None else EnergyQPParams()

@@ -1,10 +1,10 @@
 """Injected faults on what the robots' real interfaces deliver: specs and a Gymnasium wrapper.
 
-``FaultInjection(env, faults=(...))`` wraps a raw phri_envs robot env (``KR5Collab-v0``,
-``LWR4Energy-v0``), BELOW any shield, so the shield's controller sees the corrupted signals
+``FaultInjection(env, faults=(...))`` wraps a raw phri_envs robot env (``KR5Collab-v1``,
+``LWR4Energy-v1``), BELOW any shield, so the shield's controller sees the corrupted signals
 as it would on the real robot::
 
-    env = DetectorShield(FaultInjection(gym.make("phri_envs/KR5Collab-v0"),
+    env = DetectorShield(FaultInjection(gym.make("phri_envs/KR5Collab-v1"),
                                         faults=(FTDropout(mode="nan", probability=0.02),)))
 
 Each fault is a frozen dataclass. Its timing is common to every kind: it can act in the
@@ -231,7 +231,7 @@ class FaultInjection(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Corrupt what a phri_envs robot env's interface delivers. See the module docstring.
 
     Args:
-        env: a KR5 or LWR4 env (``phri_envs/KR5Collab-v0``, ``phri_envs/LWR4Energy-v0``),
+        env: a KR5 or LWR4 env (``phri_envs/KR5Collab-v1``, ``phri_envs/LWR4Energy-v1``),
             unshielded.
         faults: the fault specs (distinct ``name``s).
 
@@ -247,8 +247,8 @@ class FaultInjection(gym.Wrapper, gym.utils.RecordConstructorArgs):
         spec = getattr(base, "robot_spec", None)
         interface = getattr(base, "robot", None)  # a robot env's interface (send, params)
         if spec is None or not (hasattr(interface, "send") and hasattr(interface, "params")):
-            raise ValueError("env: FaultInjection needs a robot env (phri_envs/KR5Collab-v0 "
-                             "or phri_envs/LWR4Energy-v0), unshielded")
+            raise ValueError("env: FaultInjection needs a robot env (phri_envs/KR5Collab-v1 "
+                             "or phri_envs/LWR4Energy-v1), unshielded")
         self.faults: tuple[Fault, ...] = tuple(faults)
         observed = set(getattr(env.observation_space, "spaces", {}))
         for fault in self.faults:
