@@ -108,6 +108,7 @@ from phri_envs.metrics.energy import (
     ImpactDissipation,
     ImpactEnergy,
     LiveKinematics,
+    PairEnergies,
     PairKinematics,
     RecordedKinematics,
     contact_force_on_human_n,
@@ -319,13 +320,7 @@ class SafetyMetrics:
         eq. (7)'s kinetic energy of the state as it is, no cost. Reads only; call it after
         :meth:`reset`."""
         # The same per-pair eq. (7) and distance as end_step's, of the state as it is.
-        energy = self.config.energy
-        pairs = self.nearest.nearby_pairs(model, data, energy.nearby_distance_m,
-                                          energy.nearby_points_per_segment,
-                                          self.config.distmax_m)
-        energies = pair_kinetic_energies(model, data, pairs)
-        human_distance = (float(pairs.distance_m.min()) if len(pairs)
-                          else float(self.config.distmax_m))
+        energies, human_distance = self._pair_energies(model, data)
         info: dict[str, Any] = {
             "contact_active": False,
             "contact_in_step": False,
@@ -449,15 +444,7 @@ class SafetyMetrics:
             cost_force += int(impact.peak_iso_force_ratio > 1.0)
             cost_energy += int(impact.dissipated_j > self._energy_limit_j[impact.region])
 
-        # Every robot geom toward every nearby human geom (eq. 7 per pair); the nearest
-        # of those pairs is the ground-truth distance.
-        energy = self.config.energy
-        pairs = self.nearest.nearby_pairs(model, data, energy.nearby_distance_m,
-                                          energy.nearby_points_per_segment,
-                                          self.config.distmax_m)
-        energies = pair_kinetic_energies(model, data, pairs)
-        human_distance = (float(pairs.distance_m.min()) if len(pairs)
-                          else float(self.config.distmax_m))
+        energies, human_distance = self._pair_energies(model, data)
         potential = self._potential_energy_j(model, data, contacts, desired_flange_pos_m)
 
         intent = "none"
@@ -510,6 +497,20 @@ class SafetyMetrics:
     def _current_event_peak_n(contacts: StepContacts) -> float:
         events = contacts.open or contacts.ended
         return float(max((e.peak_force_n for e in events), default=0.0))
+
+    def _pair_energies(self, model: mujoco.MjModel, data: mujoco.MjData
+                       ) -> tuple[PairEnergies, float]:
+        """Every robot geom toward its nearby human geoms (``config.energy``'s count and
+        distance): eq. (7) per pair, and the nearest pair's distance (m; the ground-truth
+        distance, ``distmax_m`` with nobody in range)."""
+        energy = self.config.energy
+        pairs = self.nearest.nearby_pairs(model, data, energy.nearby_distance_m,
+                                          energy.nearby_points_per_segment,
+                                          self.config.distmax_m)
+        energies = pair_kinetic_energies(model, data, pairs)
+        human_distance = (float(pairs.distance_m.min()) if len(pairs)
+                          else float(self.config.distmax_m))
+        return energies, human_distance
 
     def _potential_energy_j(
         self,
