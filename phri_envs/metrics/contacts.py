@@ -542,24 +542,16 @@ class ContactMonitor:
         if not by_pair:
             return ()
         min_force = self.config.min_force_n
-        qs_after = self.config.quasi_static_after_s
-        immovable_qs = self.config.immovable_quasi_static
         out: list[PairContact] = []
         for (human_geom, robot_geom), (total, _, i, first) in by_pair.items():
             if total <= min_force:
                 continue
-            segment = self._segment_list[human_geom]
-            human = human_of[human_geom]
-            event = self._event_for(segment, human, t)
-            transient = (t - event.onset_t) < qs_after and (
-                self._recoils_list[human_geom] or not immovable_qs
-            )
-            limit = self._limit_list[self._region_list[human_geom]][int(transient)]
+            event, transient, limit = self._classify(human_geom, t)
             out.append(
                 PairContact(
                     event_id=event.event_id,
-                    human=human,
-                    segment_body=segment,
+                    human=event.human,
+                    segment_body=event.segment_body,
                     human_geom=human_geom,
                     robot_geom=robot_geom,
                     robot_body=robot_of[robot_geom],
@@ -576,26 +568,18 @@ class ContactMonitor:
                            ) -> tuple[PairContact, ...]:
         """The pairs of one recorded substep: one per contact point with force."""
         min_force = self.config.min_force_n
-        qs_after = self.config.quasi_static_after_s
-        immovable_qs = self.config.immovable_quasi_static
         out: list[PairContact] = []
         for i in rows:
             force = float(points.force_n[i])
             if force <= min_force:
                 continue
             human_geom = int(points.human_geom[i])
-            segment = self._segment_list[human_geom]
-            human = self._human_list[human_geom]
-            event = self._event_for(segment, human, t)
-            transient = (t - event.onset_t) < qs_after and (
-                self._recoils_list[human_geom] or not immovable_qs
-            )
-            limit = self._limit_list[self._region_list[human_geom]][int(transient)]
+            event, transient, limit = self._classify(human_geom, t)
             out.append(
                 PairContact(
                     event_id=event.event_id,
-                    human=human,
-                    segment_body=segment,
+                    human=event.human,
+                    segment_body=event.segment_body,
                     human_geom=human_geom,
                     robot_geom=-1,
                     robot_body=int(points.robot_body[i]),
@@ -610,6 +594,16 @@ class ContactMonitor:
                 )
             )
         return tuple(out)
+
+    def _classify(self, human_geom: int, t: float) -> tuple[_Event, bool, float]:
+        """A touching human geom's event (open or new at ``t``), whether its contact is
+        transient (the first ``quasi_static_after_s`` of the event, unless the region is
+        held against something immovable), and its region's ISO/TS 15066 force limit (N)."""
+        event = self._event_for(self._segment_list[human_geom], self._human_list[human_geom], t)
+        transient = (t - event.onset_t) < self.config.quasi_static_after_s and (
+            self._recoils_list[human_geom] or not self.config.immovable_quasi_static
+        )
+        return event, transient, self._limit_list[self._region_list[human_geom]][int(transient)]
 
     def _event_for(self, segment: int, human: int, t: float) -> _Event:
         """The open event of a segment, or a new one starting at ``t``."""
