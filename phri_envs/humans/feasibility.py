@@ -952,15 +952,16 @@ class ContactPlanner:
         from ``geom`` toward it (None when penetrating or beyond ``distmax_m``)."""
         model, scratch = self.model, self._scratch
         best, best_geom, normal = distmax_m, -1, None
-        centre = scratch.geom_xpos[geom]
-        bound = model.geom_rbound[geom]
-        for g in others:
-            lower = float(np.linalg.norm(scratch.geom_xpos[g] - centre)) - bound
-            if lower - model.geom_rbound[g] >= best:
+        ids = np.asarray(others, dtype=np.int64)
+        # Lower bounds of the surface distances: centre distance minus both bounding radii.
+        lower = (np.linalg.norm(scratch.geom_xpos[ids] - scratch.geom_xpos[geom], axis=1)
+                 - model.geom_rbound[geom] - model.geom_rbound[ids])
+        for g, low in zip(ids.tolist(), lower.tolist(), strict=True):
+            if low >= best:
                 continue
-            dist = mujoco.mj_geomDistance(model, scratch, geom, int(g), best, self._fromto)
+            dist = mujoco.mj_geomDistance(model, scratch, geom, g, best, self._fromto)
             if dist < best:
-                best, best_geom = dist, int(g)
+                best, best_geom = dist, g
                 self._nearest_point = self._fromto[:3].copy()
                 self._nearest_to = self._fromto[3:].copy()
                 offset = self._fromto[3:] - self._fromto[:3]

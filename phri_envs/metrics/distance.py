@@ -19,7 +19,6 @@ gets, the LWR4 energy paper's depth pipeline, is :mod:`phri_envs.sensors.depth`.
 
 from __future__ import annotations
 
-import bisect
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -110,6 +109,11 @@ class NearbyPairs:
         sign = np.where(self.distance_m >= 0.0, 1.0, -1.0)
         scale = np.divide(sign, norm, out=np.zeros_like(norm), where=norm > 1e-12)
         return delta * scale[:, None]
+
+
+#: The empty result of :meth:`NearestDistance.nearby_pairs`.
+_NO_PAIRS = NearbyPairs(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0),
+                        np.zeros((0, 3)), np.zeros((0, 3)))
 
 
 class NearestDistance:
@@ -210,61 +214,50 @@ class NearestDistance:
 
         The nearest point of each nearby human geom, per robot geom: the points that eq.
         (7) of the LWR4 energy paper is evaluated toward (``metrics.energy``). One broad
-        phase for all (module docstring); per robot geom, the narrow phase on the pairs in
-        increasing order of their lower bound until it exceeds the k-th best distance (or
-        ``nearby_m`` once the nearest is found).
+        phase for all pairs (:meth:`_axis_bounds`): per robot geom, the k nearest lie under
+        the k-th smallest upper bound (or ``nearby_m``) and the nearest under the smallest,
+        so only the pairs whose lower bound is under that row's bound are candidates; the
+        narrow phase (``mj_geomDistance``, with its ``fromto`` points) runs once per
+        candidate, and the k nearest of each row are kept.
 
         Args:
             robot_rows: indices into ``robot_geoms`` to search from (None: all).
         """
-        empty = NearbyPairs(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0),
-                            np.zeros((0, 3)), np.zeros((0, 3)))
         if self.robot_geoms.size == 0 or self.human_geoms.size == 0 or per_robot_geom < 1:
-            return empty
+            return _NO_PAIRS
         rows = self._all_rows if robot_rows is None else np.asarray(robot_rows, np.int64)
         lower, upper = self._axis_bounds(data, rows)
-        robot_list = self.robot_geoms[rows].tolist()
-        human_list = self._human_list
         nearby_m = float(nearby_m)
         k_first = min(per_robot_geom, upper.shape[1]) - 1
-        found: list[tuple[int, int, float, FloatArray]] = []
-        for i, g_robot in enumerate(robot_list):
-            row_lower, row_upper = lower[i], upper[i]
-            # The k nearest lie under the k-th smallest upper bound (or nearby_m), and the
-            # nearest under the smallest; candidates in increasing order of the lower bound.
-            kth_upper = float(np.partition(row_upper, k_first)[k_first])
-            bound = min(max(min(kth_upper, nearby_m), float(row_upper.min())),
-                        float(distmax_m))
-            order = np.flatnonzero(row_lower < bound)
-            order = order[np.argsort(row_lower[order])]
-            best: list[tuple[float, int]] = []  # (distance, human index), sorted
-            threshold = bound
-            for j, low in zip(order.tolist(), row_lower[order].tolist(), strict=True):
-                if low >= threshold:
-                    break
-                dist = mujoco.mj_geomDistance(model, data, g_robot, human_list[j],
-                                              threshold, None)
-                if dist < threshold:
-                    bisect.insort(best, (dist, j))
-                    del best[per_robot_geom:]
-                    # The nearest is kept at any distance; the others within nearby_m.
-                    threshold = (best[-1][0] if len(best) == per_robot_geom
-                                 else max(nearby_m, best[0][0]))
-            for rank, (dist, j) in enumerate(best):
-                if rank == 0 or dist < nearby_m:
-                    # The points of the kept pairs (the search asked for distances only).
-                    mujoco.mj_geomDistance(model, data, g_robot, human_list[j], dist + 1.0,
-                                           self._fromto)
-                    found.append((i, j, dist, self._fromto.copy()))
-        if not found:
-            return empty
-        fromto = np.array([f[3] for f in found])
+        kth_upper = np.partition(upper, k_first, axis=1)[:, k_first]
+        bound = np.minimum(np.maximum(np.minimum(kth_upper, nearby_m), upper.min(axis=1)),
+                           float(distmax_m))
+        cand_row, cand_human = np.nonzero(lower < bound[:, None])
+        if cand_row.size == 0:
+            return _NO_PAIRS
+        robot_geom = self.robot_geoms[rows][cand_row]
+        human_geom = self.human_geoms[cand_human]
+        dist = np.empty(cand_row.size)
+        fromto = np.empty((cand_row.size, 6))
+        geom_distance = mujoco.mj_geomDistance
+        for c, (g_robot, g_human, cap) in enumerate(zip(
+                robot_geom.tolist(), human_geom.tolist(), bound[cand_row].tolist(),
+                strict=True)):
+            dist[c] = geom_distance(model, data, g_robot, g_human, cap, fromto[c])
+        # Per row, nearest first (a distance at the row's bound is the narrow phase's cap:
+        # farther): the first is kept, the next per_robot_geom - 1 only within nearby_m.
+        order = np.lexsort((dist, cand_row))
+        row_sorted, dist_sorted = cand_row[order], dist[order]
+        first = np.flatnonzero(np.r_[True, row_sorted[1:] != row_sorted[:-1]])
+        rank = np.arange(order.size) - np.repeat(first, np.diff(np.r_[first, order.size]))
+        keep = order[(rank < per_robot_geom) & (dist_sorted < bound[row_sorted])
+                     & ((rank == 0) | (dist_sorted < nearby_m))]
         return NearbyPairs(
-            robot_geom=self.robot_geoms[rows][[f[0] for f in found]],
-            human_geom=self.human_geoms[[f[1] for f in found]],
-            distance_m=np.array([f[2] for f in found]),
-            robot_point_m=fromto[:, :3].copy(),
-            human_point_m=fromto[:, 3:].copy(),
+            robot_geom=robot_geom[keep],
+            human_geom=human_geom[keep],
+            distance_m=dist[keep],
+            robot_point_m=fromto[keep, :3],
+            human_point_m=fromto[keep, 3:],
         )
 
     def _axis_bounds(self, data: mujoco.MjData, rows: NDArray[np.int64]
@@ -302,21 +295,26 @@ class NearestDistance:
         dists = np.full((count, per_segment), math.inf)
         rows = [r for segment in segment_rows for r in segment]
         pairs = self.nearby_pairs(model, data, within_m, per_segment, distmax_m, rows)
-        row_of_geom = {int(g): r for r, g in enumerate(self.robot_geoms.tolist())}
-        segment_of_row = {r: k for k, segment in enumerate(segment_rows) for r in segment}
-        best: list[dict[int, tuple[float, FloatArray]]] = [{} for _ in range(count)]
-        for i in range(len(pairs)):
-            k = segment_of_row[row_of_geom[int(pairs.robot_geom[i])]]
-            human = int(pairs.human_geom[i])
-            dist = float(pairs.distance_m[i])
-            if human not in best[k] or dist < best[k][human][0]:
-                best[k][human] = (dist, pairs.human_point_m[i])
-        for k, found in enumerate(best):
-            ranked = sorted(found.values(), key=lambda item: item[0])[:per_segment]
-            for slot, (dist, point) in enumerate(ranked):
-                if slot and dist >= within_m:
-                    break
-                points[k, slot], valid[k, slot], dists[k, slot] = point, True, dist
+        if not len(pairs):
+            return points, valid, dists
+        segment_of_geom = np.full(model.ngeom, -1, dtype=np.int64)
+        for k, segment in enumerate(segment_rows):
+            segment_of_geom[self.robot_geoms[np.asarray(segment, dtype=np.int64)]] = k
+        segment = segment_of_geom[pairs.robot_geom]
+        # Per (segment, human geom), the pair of the segment's geoms nearest to it ...
+        order = np.lexsort((pairs.distance_m, pairs.human_geom, segment))
+        key = segment[order] * model.ngeom + pairs.human_geom[order]
+        order = order[np.r_[True, key[1:] != key[:-1]]]
+        # ... then per segment nearest first: the first kept, the others within within_m.
+        order = order[np.lexsort((pairs.distance_m[order], segment[order]))]
+        seg, dist = segment[order], pairs.distance_m[order]
+        first = np.flatnonzero(np.r_[True, seg[1:] != seg[:-1]])
+        rank = np.arange(order.size) - np.repeat(first, np.diff(np.r_[first, order.size]))
+        keep = (rank < per_segment) & ((rank == 0) | (dist < within_m))
+        seg, slot, pick = seg[keep], rank[keep], order[keep]
+        points[seg, slot] = pairs.human_point_m[pick]
+        valid[seg, slot] = True
+        dists[seg, slot] = pairs.distance_m[pick]
         return points, valid, dists
 
     def _narrow(
