@@ -215,10 +215,12 @@ class NearestDistance:
         The nearest point of each nearby human geom, per robot geom: the points that eq.
         (7) of the LWR4 energy paper is evaluated toward (``metrics.energy``). One broad
         phase for all pairs (:meth:`_axis_bounds`): per robot geom, the k nearest lie under
-        the k-th smallest upper bound (or ``nearby_m``) and the nearest under the smallest,
-        so only the pairs whose lower bound is under that row's bound are candidates; the
-        narrow phase (``mj_geomDistance``, with its ``fromto`` points) runs once per
-        candidate, and the k nearest of each row are kept.
+        the k-th smallest upper bound (or ``nearby_m``) and the nearest under the smallest.
+        The narrow phase (``mj_geomDistance``, with its ``fromto`` points) then runs in two
+        rounds: first on each row's k pairs of smallest lower bound, whose distances
+        tighten the row's bound (the k-th of them, or ``nearby_m`` past the nearest), then
+        on the pairs whose lower bound is still under it; the k nearest of each row are
+        kept.
 
         Args:
             robot_rows: indices into ``robot_geoms`` to search from (None: all).
@@ -227,38 +229,71 @@ class NearestDistance:
             return _NO_PAIRS
         rows = self._all_rows if robot_rows is None else np.asarray(robot_rows, np.int64)
         lower, upper = self._axis_bounds(data, rows)
+        n_rows, n_human = lower.shape
         nearby_m = float(nearby_m)
-        k_first = min(per_robot_geom, upper.shape[1]) - 1
-        kth_upper = np.partition(upper, k_first, axis=1)[:, k_first]
+        k_eff = min(per_robot_geom, n_human)
+        kth_upper = np.partition(upper, k_eff - 1, axis=1)[:, k_eff - 1]
         bound = np.minimum(np.maximum(np.minimum(kth_upper, nearby_m), upper.min(axis=1)),
                            float(distmax_m))
-        cand_row, cand_human = np.nonzero(lower < bound[:, None])
-        if cand_row.size == 0:
-            return _NO_PAIRS
-        robot_geom = self.robot_geoms[rows][cand_row]
-        human_geom = self.human_geoms[cand_human]
-        dist = np.empty(cand_row.size)
-        fromto = np.empty((cand_row.size, 6))
-        geom_distance = mujoco.mj_geomDistance
-        for c, (g_robot, g_human, cap) in enumerate(zip(
-                robot_geom.tolist(), human_geom.tolist(), bound[cand_row].tolist(),
-                strict=True)):
-            dist[c] = geom_distance(model, data, g_robot, g_human, cap, fromto[c])
-        # Per row, nearest first (a distance at the row's bound is the narrow phase's cap:
-        # farther): the first is kept, the next per_robot_geom - 1 only within nearby_m.
-        order = np.lexsort((dist, cand_row))
+        robot_geoms = self.robot_geoms[rows]
+        # Round 1: each row's k pairs of smallest lower bound (under the row's bound).
+        row_1 = np.repeat(np.arange(n_rows), k_eff)
+        human_1 = np.argpartition(lower, k_eff - 1, axis=1)[:, :k_eff].ravel()
+        under = lower[row_1, human_1] < bound[row_1]
+        row_1, human_1 = row_1[under], human_1[under]
+        cap_1 = bound[row_1]
+        dist_1, fromto_1 = self._distances(model, data, robot_geoms[row_1],
+                                           self.human_geoms[human_1], cap_1)
+        # The row's bound tightened: its k-th distance when k were found under the bound,
+        # and past the nearest only nearby_m counts.
+        found = dist_1 < cap_1
+        kth = np.zeros(n_rows)
+        np.maximum.at(kth, row_1[found], dist_1[found])
+        kth[np.bincount(row_1[found], minlength=n_rows) < per_robot_geom] = math.inf
+        nearest = np.full(n_rows, math.inf)
+        np.minimum.at(nearest, row_1, dist_1)
+        tight = np.minimum(np.minimum(bound, kth), np.maximum(nearby_m, nearest))
+        # Round 2: the pairs whose lower bound is still under it.
+        second = lower < tight[:, None]
+        second[row_1, human_1] = False
+        row_2, human_2 = np.nonzero(second)
+        cap_2 = tight[row_2]
+        dist_2, fromto_2 = self._distances(model, data, robot_geoms[row_2],
+                                           self.human_geoms[human_2], cap_2)
+        # The pairs found (a distance at its cap is the narrow phase's "farther") ...
+        found_2 = dist_2 < cap_2
+        cand_row = np.concatenate([row_1[found], row_2[found_2]])
+        cand_human = np.concatenate([human_1[found], human_2[found_2]])
+        dist = np.concatenate([dist_1[found], dist_2[found_2]])
+        fromto = np.concatenate([fromto_1[found], fromto_2[found_2]])
+        # ... per row nearest first: the first kept, the next per_robot_geom - 1 only
+        # within nearby_m.
+        order = np.lexsort((cand_human, dist, cand_row))
         row_sorted, dist_sorted = cand_row[order], dist[order]
         first = np.flatnonzero(np.r_[True, row_sorted[1:] != row_sorted[:-1]])
         rank = np.arange(order.size) - np.repeat(first, np.diff(np.r_[first, order.size]))
-        keep = order[(rank < per_robot_geom) & (dist_sorted < bound[row_sorted])
-                     & ((rank == 0) | (dist_sorted < nearby_m))]
+        keep = order[(rank < per_robot_geom) & ((rank == 0) | (dist_sorted < nearby_m))]
         return NearbyPairs(
-            robot_geom=robot_geom[keep],
-            human_geom=human_geom[keep],
+            robot_geom=robot_geoms[cand_row[keep]],
+            human_geom=self.human_geoms[cand_human[keep]],
             distance_m=dist[keep],
             robot_point_m=fromto[keep, :3],
             human_point_m=fromto[keep, 3:],
         )
+
+    @staticmethod
+    def _distances(model: mujoco.MjModel, data: mujoco.MjData, robot_geoms: NDArray[np.int64],
+                   human_geoms: NDArray[np.int64], cap_m: FloatArray
+                   ) -> tuple[FloatArray, FloatArray]:
+        """``mj_geomDistance`` of each pair (capped: ``cap_m`` where farther) and its
+        ``fromto`` points (k, 6)."""
+        dist = np.empty(robot_geoms.size)
+        fromto = np.empty((robot_geoms.size, 6))
+        geom_distance = mujoco.mj_geomDistance
+        for c, (g_robot, g_human, cap) in enumerate(zip(
+                robot_geoms.tolist(), human_geoms.tolist(), cap_m.tolist(), strict=True)):
+            dist[c] = geom_distance(model, data, g_robot, g_human, cap, fromto[c])
+        return dist, fromto
 
     def _axis_bounds(self, data: mujoco.MjData, rows: NDArray[np.int64]
                      ) -> tuple[FloatArray, FloatArray]:
