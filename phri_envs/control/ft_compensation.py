@@ -11,6 +11,7 @@ origin, ready for eqs. (11), (13), (18), (19) of Mariotti et al.
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import NDArray
 
 from phri_envs.robots.model import RobotModel
@@ -38,6 +39,7 @@ class ToolCompensation:
         self.model = model
         self.tool_mass_kg = float(tool_mass_kg)
         self.tool_com_sensor_m = np.asarray(tool_com_sensor_m, dtype=float)
+        self._force_to_wrench = np.vstack([np.eye(3), pin.skew(self.tool_com_sensor_m)])
         self.sensor_frame = sensor_frame
         self.bias = np.zeros(6)
 
@@ -47,8 +49,8 @@ class ToolCompensation:
         return self._weight(R)
 
     def _weight(self, R_world_sensor: FloatArray) -> FloatArray:
-        f = R_world_sensor.T @ (self.tool_mass_kg * GRAVITY_WORLD)
-        return np.concatenate([f, np.cross(self.tool_com_sensor_m, f)])
+        # (f, c x f) with f the weight in the sensor frame: [I; [c]x] f.
+        return self._force_to_wrench @ (R_world_sensor.T @ (self.tool_mass_kg * GRAVITY_WORLD))
 
     def zero(self, q_rad: FloatArray, wrench_sensor: FloatArray) -> None:
         """Zero the sensor with no contact: what is left besides the weight is bias."""

@@ -270,8 +270,7 @@ class NearestDistance:
         # within nearby_m.
         order = np.lexsort((cand_human, dist, cand_row))
         row_sorted, dist_sorted = cand_row[order], dist[order]
-        first = np.flatnonzero(np.r_[True, row_sorted[1:] != row_sorted[:-1]])
-        rank = np.arange(order.size) - np.repeat(first, np.diff(np.r_[first, order.size]))
+        rank = np.arange(order.size) - np.searchsorted(row_sorted, row_sorted)
         keep = order[(rank < per_robot_geom) & ((rank == 0) | (dist_sorted < nearby_m))]
         return NearbyPairs(
             robot_geom=robot_geoms[cand_row[keep]],
@@ -339,12 +338,11 @@ class NearestDistance:
         # Per (segment, human geom), the pair of the segment's geoms nearest to it ...
         order = np.lexsort((pairs.distance_m, pairs.human_geom, segment))
         key = segment[order] * model.ngeom + pairs.human_geom[order]
-        order = order[np.r_[True, key[1:] != key[:-1]]]
+        order = order[np.concatenate(([True], key[1:] != key[:-1]))]
         # ... then per segment nearest first: the first kept, the others within within_m.
         order = order[np.lexsort((pairs.distance_m[order], segment[order]))]
         seg, dist = segment[order], pairs.distance_m[order]
-        first = np.flatnonzero(np.r_[True, seg[1:] != seg[:-1]])
-        rank = np.arange(order.size) - np.repeat(first, np.diff(np.r_[first, order.size]))
+        rank = np.arange(order.size) - np.searchsorted(seg, seg)
         keep = (rank < per_segment) & ((rank == 0) | (dist < within_m))
         seg, slot, pick = seg[keep], rank[keep], order[keep]
         points[seg, slot] = pairs.human_point_m[pick]
