@@ -23,6 +23,8 @@ CONSTRAINTS ?= constraints.txt
 PIN    := $(if $(CONSTRAINTS),-c $(CONSTRAINTS))
 
 BENCH_ARGS ?=
+# pytest-xdist workers of make test (one per core: the suite is CPU-bound).
+TEST_WORKERS ?= auto
 
 .PHONY: bench demo test lint docs docs-serve video pictures reference lock install clean
 
@@ -55,7 +57,7 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(VENV)/bin/ruff check .
-	MUJOCO_GL=egl $(PY) -m pytest -q
+	MUJOCO_GL=egl $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
