@@ -298,7 +298,8 @@ def pair_kinetic_energies(
 
     The velocity that goes with ``data``'s positions (``cvel``: after ``mj_step``, the
     last physics step's starting state, as every positions-derived quantity here); m_eq
-    from ``mj_jac`` at C and ``mj_solveM``; one ``mj_solveM`` call for every pair. Pairs
+    from ``mj_jacBody`` at C's body and the block of M^-1 on the dofs that move the pairs'
+    bodies (``mj_solveM`` on their unit vectors, one call for every pair). Pairs
     whose two points coincide have no direction and carry 0 J.
     """
     count = len(pairs)
@@ -308,29 +309,43 @@ def pair_kinetic_energies(
         return PairEnergies(bodies, empty, empty, empty, empty)
     directions = pairs.directions()
     points = pairs.robot_point_m
-    # Per body: the Jacobian of its frame origin and its twist (at its centre of mass);
+    # Per run of pairs on one body (the pairs come grouped by robot geom): the Jacobian of
+    # the body's frame origin, rows (J_p; J_r), and its twist (w, v) at its centre of mass;
     # each point's row and speed then follow by v + w x r.
-    unique, index = np.unique(bodies, return_inverse=True)
-    jacp = np.empty((unique.size, 3, model.nv))
-    jacr = np.empty_like(jacp)
-    twist = np.empty((unique.size, 6))
-    for k, body in enumerate(unique.tolist()):
-        mujoco.mj_jacBody(model, data, jacp[k], jacr[k], body)
+    new_run = np.empty(count, dtype=bool)
+    new_run[0] = True
+    np.not_equal(bodies[1:], bodies[:-1], out=new_run[1:])
+    run_body = bodies[new_run]
+    index = np.cumsum(new_run) - 1
+    jac = np.empty((run_body.size, 6, model.nv))
+    twist = np.empty((run_body.size, 6))
+    for k, body in enumerate(run_body.tolist()):
+        mujoco.mj_jacBody(model, data, jac[k, :3], jac[k, 3:], body)
         mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_BODY, body, twist[k], 0)
-    r_origin = points - data.xpos[unique][index]
-    # n . (w x r) = w . (r x n)
-    j_c = (np.einsum("pi,pij->pj", directions, jacp[index])
-           + np.einsum("pi,pij->pj", _cross_rows(r_origin, directions), jacr[index]))
-    r_com = points - data.xipos[unique][index]
-    w, v = twist[index, :3], twist[index, 3:]
-    speed = np.einsum("pi,pi->p", directions, v + _cross_rows(w, r_com))
-    solution = np.empty_like(j_c)
-    mujoco.mj_solveM(model, data, solution, j_c)
-    inverse = np.einsum("ij,ij->i", j_c, solution)
+    # Only the dofs that move these bodies have columns: 1/m_eq = J_C M^-1 J_C^T needs the
+    # principal block of M^-1 on them, M^-1 e_i for each (one mj_solveM).
+    dofs = np.flatnonzero(np.any(jac, axis=(0, 1)))
+    jac = jac[:, :, dofs]
+    unit = np.zeros((dofs.size, model.nv))
+    unit[np.arange(dofs.size), dofs] = 1.0
+    minv_columns = np.empty_like(unit)
+    mujoco.mj_solveM(model, data, minv_columns, unit)
+    minv = minv_columns[:, dofs]
+    # J_C = n^T (J_p - [r]x J_r) = n^T J_p + (r x n)^T J_r, r from the body's origin.
+    r_origin = points - data.xpos[run_body][index]
+    row = np.concatenate([directions, _cross_rows(r_origin, directions)], axis=1)
+    j_c = np.einsum("pk,pkj->pj", row, jac[index])
+    # v_C . n = (v + w x r) . n = v . n + w . (r x n), r from the centre of mass.
+    r_com = points - data.xipos[run_body][index]
+    along = np.concatenate([_cross_rows(r_com, directions), directions], axis=1)
+    speed = np.einsum("pk,pk->p", along, twist[index])
+    inverse = np.einsum("pi,ij,pj->p", j_c, minv, j_c)
     movable = inverse > 1e-12
-    mass = np.where(movable, 1.0 / np.where(movable, inverse, 1.0), math.inf)
+    mass = np.full(count, math.inf)
+    mass[movable] = 1.0 / inverse[movable]
     approach = np.maximum(speed, 0.0)
-    energy = np.where(movable, 0.5 * np.where(movable, mass, 0.0) * approach**2, 0.0)
+    energy = np.zeros(count)
+    energy[movable] = 0.5 * mass[movable] * approach[movable] ** 2
     limit = kinetic_energy_limits_j(pairs.distance_m)
     return PairEnergies(bodies, energy, limit, mass, speed)
 
