@@ -719,15 +719,22 @@ class DepthSensingPipeline:
         if points.shape[0] == 0:
             return out, valid, dist
         separation2 = cfg.segment_point_separation_m ** 2
-        for k in range(segment_dists.shape[0]):
-            d = segment_dists[k].copy()
-            for slot in range(cfg.points_per_segment):
-                i = int(np.argmin(d))
-                if not math.isfinite(d[i]) or (slot and d[i] >= cfg.segment_points_within_m):
-                    break
-                out[k, slot], valid[k, slot], dist[k, slot] = points[i], True, d[i]
-                gap = points - points[i]
-                d[np.einsum("ij,ij->i", gap, gap) < separation2] = math.inf
+        d = segment_dists.copy()
+        rows = np.arange(d.shape[0])
+        active = np.ones(d.shape[0], dtype=bool)  # segments still taking points
+        for slot in range(cfg.points_per_segment):
+            i = np.argmin(d, axis=1)
+            nearest = d[rows, i]
+            active &= np.isfinite(nearest)
+            if slot:
+                active &= nearest < cfg.segment_points_within_m
+            if not active.any():
+                break
+            k, i = rows[active], i[active]
+            out[k, slot], valid[k, slot], dist[k, slot] = points[i], True, nearest[active]
+            # The points within the separation of the one taken are out for that segment.
+            gap = points[None, :, :] - points[i][:, None, :]
+            d[k] = np.where(np.einsum("kij,kij->ki", gap, gap) < separation2, math.inf, d[k])
         return out, valid, dist
 
     def _cast(
