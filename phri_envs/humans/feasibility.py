@@ -335,6 +335,7 @@ class ContactPlanner:
         self._fromto = np.zeros(6)
         self._nearest_point = np.zeros(3)
         self._nearest_to = np.zeros(3)
+        self._best_fromto = np.zeros(6)
         self._geoms_of_body: dict[int, NDArray[np.int64]] = {}
         collides = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
         for g in np.flatnonzero(collides):
@@ -951,22 +952,28 @@ class ContactPlanner:
         """Smallest distance from ``geom`` to ``others`` (m), the geom and the unit normal
         from ``geom`` toward it (None when penetrating or beyond ``distmax_m``)."""
         model, scratch = self.model, self._scratch
-        best, best_geom, normal = distmax_m, -1, None
+        best, best_geom = distmax_m, -1
         ids = np.asarray(others, dtype=np.int64)
-        # Lower bounds of the surface distances: centre distance minus both bounding radii.
-        lower = (np.linalg.norm(scratch.geom_xpos[ids] - scratch.geom_xpos[geom], axis=1)
-                 - model.geom_rbound[geom] - model.geom_rbound[ids])
+        # Lower bounds of the surface distances: centre distance minus both bounding radii
+        # (the centre distance as np.linalg.norm computes it, without its dispatch).
+        delta = scratch.geom_xpos[ids] - scratch.geom_xpos[geom]
+        rbound = model.geom_rbound
+        lower = np.sqrt(np.add.reduce(delta * delta, axis=1)) - rbound[geom] - rbound[ids]
+        fromto, best_fromto = self._fromto, self._best_fromto
         for g, low in zip(ids.tolist(), lower.tolist(), strict=True):
             if low >= best:
                 continue
-            dist = mujoco.mj_geomDistance(model, scratch, geom, g, best, self._fromto)
+            dist = mujoco.mj_geomDistance(model, scratch, geom, g, best, fromto)
             if dist < best:
                 best, best_geom = dist, g
-                self._nearest_point = self._fromto[:3].copy()
-                self._nearest_to = self._fromto[3:].copy()
-                offset = self._fromto[3:] - self._fromto[:3]
-                length = float(np.linalg.norm(offset))
-                normal = offset / length if dist > 0.0 and length > 1e-9 else None
+                best_fromto[:] = fromto
+        if best_geom < 0:
+            return float(best), best_geom, None
+        self._nearest_point = best_fromto[:3].copy()
+        self._nearest_to = best_fromto[3:].copy()
+        offset = self._nearest_to - self._nearest_point
+        length = float(np.linalg.norm(offset))
+        normal = offset / length if best > 0.0 and length > 1e-9 else None
         return float(best), best_geom, normal
 
     def _body_geoms(self, handles: HumanHandles, body: int) -> NDArray[np.int64]:
