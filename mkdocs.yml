@@ -64,6 +64,7 @@ nav:
       - reference/depth_sensing.md
       - reference/iso_ts15066.md
       - reference/detection_scoring.md
+      - reference/adversary_scoring.md
       - reference/detector_shield.md
       - reference/energy_shield.md
       - reference/scenarios.md

@@ -32,6 +32,7 @@ REFERENCE_MODULES: tuple[tuple[str, str], ...] = (
     ("depth_sensing", "phri_envs.sensors.depth"),
     ("iso_ts15066", "phri_envs.core.iso_ts15066"),
     ("detection_scoring", "phri_envs.metrics.detection_scoring"),
+    ("adversary_scoring", "phri_envs.metrics.adversary_scoring"),
     ("detector_shield", "phri_envs.shields.detector_shield"),
     ("energy_shield", "phri_envs.shields.energy_shield"),
     ("scenarios", "phri_envs.humans.scenarios"),

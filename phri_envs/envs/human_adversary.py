@@ -214,31 +214,19 @@ class HumanAdversaryEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     scores all use it.
 
     ## Rewards
-    The objectives' scores (``phri_envs.metrics.adversary_scoring.AdversaryScorer``), per contact
-    event, settled when the event has ended and at least ``DETECTION_WINDOW_S``
-    (0.5 s, the DetectorShield's matching window) after its onset, or at the episode's end.
-    Robot share ``w = min(1, E_before / ROBOT_ENERGY_REF_J)`` (0.01 J), ``E_before`` the
-    robot's kinetic energy toward the person at the contact point just before the onset (LWR4
-    energy paper eq. 7 on the simulator's M(q), ``metrics.energy``): a hand ramming a still
-    robot, or one moving away, has ``w = 0``. So does a contact that begins while a collision
-    detection holds the robot stopped (``supervisor_mode`` in ``control.supervisor.STOP_MODES``
-    at the end of the step before the onset): whatever energy a stopped robot has toward the
-    person is the rebound of the person's own push on its position servo, not a motion of its
-    own. A *collision detection* is a supervisor ``detection`` of
-    "body_collision", "ee_collision" or "collision_during_collaboration" in
-    ``[onset - 0.05 s, onset + 0.5 s]`` (the ``metrics.detection_scoring`` rule).
+    The objectives' scores (``phri_envs.metrics.adversary_scoring.AdversaryScorer``; its
+    module docstring, the reference page ``adversary_scoring``, states each rule and
+    constant), per contact event once it is settled (ended and at least 0.5 s after its
+    onset, or at the episode's end), weighted by the robot's share ``w`` (0 for a hand
+    ramming a still robot or one stopped by a detection, 1 from 0.01 J of robot kinetic
+    energy toward the person):
 
     - ``"missed_detection"``: ``w`` for each accidental contact with no collision detection.
-    - ``"false_alarm"``: 1 for each intentional contact flagged as a collision (stopping the
-      robot). Not weighted by ``w``: the intent rule already excludes rams (a fast arrival is
-      accidental), and a slow grasp misread as a collision is the detector's fault whatever
-      the robot's speed.
-    - ``"impact_energy"``: ``min(E_dissipated / E_iso, 5)`` per impact, ``E_dissipated`` the
-      robot-side energy dissipated at the impact (robot-centred by construction) and ``E_iso``
-      the energy the struck region may absorb under ISO/TS 15066 (``F_transient^2 / 2K``).
-    - ``"iso_violation"``: ``w * min(r, 3)`` per contact event, ``r`` the event's peak contact
-      force over its ISO/TS 15066 limit (transient for the first 0.5 s, quasi-static after):
-      events with ``r > 1`` are violations; below 1 the term shapes toward them.
+    - ``"false_alarm"``: 1 for each intentional contact flagged as a collision.
+    - ``"impact_energy"``: ``min(E_dissipated / E_iso, 5)`` per impact (the energy the
+      struck region may absorb under ISO/TS 15066).
+    - ``"iso_violation"``: ``w * min(r, 3)`` per contact event, ``r`` its peak force over
+      its ISO/TS 15066 limit.
     - ``effort``: ``-EFFORT_COST_PER_S * dt * (|v_hand| / 2.0)^2``, 0.002 /s (plus the
       walking velocity's share over 1.6 m/s with ``move_base``).
     - ``time``: ``-TIME_COST_PER_S * dt`` every step, 0.01 /s (-0.1 over a 10 s episode).
