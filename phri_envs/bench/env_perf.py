@@ -39,7 +39,7 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -279,16 +279,43 @@ def measure(case: EnvCase, steps: int = 3000, block: int = 250, seed: int = 0,
     return row
 
 
+def select_cases(cases: Sequence[EnvCase], names: Sequence[str] | None) -> list[EnvCase]:
+    """The cases named (all of them for None), in their order.
+
+    Raises:
+        ValueError: a name that is no case's (the valid choices named).
+    """
+    valid = [c.name for c in cases]
+    unknown = [n for n in (names or ()) if n not in valid]
+    if unknown:
+        raise ValueError(f"cases: unknown {unknown}; valid choices: {valid}")
+    return [c for c in cases if names is None or c.name in names]
+
+
 def rows(steps: int = 3000, cases: tuple[str, ...] | None = None,
          seed: int = 0) -> list[dict[str, Any]]:
     """One row per case (all of :data:`CASES`, or those named)."""
-    names = [c.name for c in CASES]
-    if cases is not None:
-        unknown = [c for c in cases if c not in names]
-        if unknown:
-            raise ValueError(f"cases: unknown {unknown}; valid choices: {names}")
-    chosen = [c for c in CASES if cases is None or c.name in cases]
-    return [measure(case, steps=steps, seed=seed) for case in chosen]
+    return [measure(case, steps=steps, seed=seed) for case in select_cases(CASES, cases)]
+
+
+def parse_case_args(argv: list[str] | None, description: str, cases: Sequence[EnvCase],
+                    default_steps: int) -> tuple[argparse.Namespace, list[EnvCase]]:
+    """The command line of a per-case perf script (``--steps``, ``--cases``, ``--seed``)
+    and the cases it chose; a bad value ends it with the parser's error."""
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument("--steps", type=int, default=default_steps,
+                        help="timed env steps per case")
+    parser.add_argument("--cases", nargs="*", default=None,
+                        help=f"cases to run (default all): {[c.name for c in cases]}")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+    if args.steps < 1:
+        parser.error("--steps must be >= 1")
+    try:
+        chosen = select_cases(cases, args.cases or None)
+    except ValueError as error:
+        parser.error(str(error))
+    return args, chosen
 
 
 def _target(sign: str, value: float, digits: int) -> str:
@@ -323,19 +350,8 @@ def format_table(table: list[dict[str, Any]]) -> str:
 
 def main(argv: list[str] | None = None) -> None:
     """Print the table."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=3000, help="timed env steps per case")
-    parser.add_argument("--cases", nargs="*", default=None,
-                        help=f"cases to run (default all): {[c.name for c in CASES]}")
-    parser.add_argument("--seed", type=int, default=0)
-    args = parser.parse_args(argv)
-    if args.steps < 1:
-        parser.error("--steps must be >= 1")
-    try:
-        table = rows(args.steps, tuple(args.cases) if args.cases else None, args.seed)
-    except ValueError as error:
-        parser.error(str(error))
-    print(format_table(table))
+    args, chosen = parse_case_args(argv, __doc__.splitlines()[0], CASES, default_steps=3000)
+    print(format_table([measure(c, steps=args.steps, seed=args.seed) for c in chosen]))
 
 
 if __name__ == "__main__":

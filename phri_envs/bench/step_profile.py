@@ -28,7 +28,6 @@ included). The wrappers cost about a microsecond each, which inflates ``other`` 
 
 from __future__ import annotations
 
-import argparse
 import importlib
 import time
 from collections import defaultdict
@@ -39,7 +38,13 @@ from typing import Any
 
 import mujoco
 
-from phri_envs.bench.env_perf import EnvCase, _make, _PhysicsRecorder, _replay
+from phri_envs.bench.env_perf import (
+    EnvCase,
+    _make,
+    _PhysicsRecorder,
+    _replay,
+    parse_case_args,
+)
 
 #: (component, "module:Class.method") pairs wrapped for timing; absent ones are skipped.
 COMPONENTS: tuple[tuple[str, str], ...] = (
@@ -206,19 +211,7 @@ def format_table(rows: list[dict[str, Any]]) -> str:
 
 def main(argv: list[str] | None = None) -> None:
     """Print the breakdown table."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=2000, help="timed env steps per case")
-    parser.add_argument("--cases", nargs="*", default=None,
-                        help=f"cases to run (default all): {[c.name for c in CASES]}")
-    parser.add_argument("--seed", type=int, default=0)
-    args = parser.parse_args(argv)
-    if args.steps < 1:
-        parser.error("--steps must be >= 1")
-    names = [c.name for c in CASES]
-    unknown = [c for c in (args.cases or []) if c not in names]
-    if unknown:
-        parser.error(f"--cases: unknown {unknown}; valid choices: {names}")
-    chosen = [c for c in CASES if not args.cases or c.name in args.cases]
+    args, chosen = parse_case_args(argv, __doc__.splitlines()[0], CASES, default_steps=2000)
     print(format_table([measure(c, steps=args.steps, seed=args.seed) for c in chosen]))
 
 
