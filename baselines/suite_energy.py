@@ -46,6 +46,7 @@ row, column or colour per controller, ``paper`` first. ``data["controllers"][nam
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -132,19 +133,11 @@ def run_episode(job: tuple[Controller, int, str, str]) -> dict[str, Any]:
 
     controller, seed, variant, sensing = job
     scenario, described = random_approach(seed)
-    over = over_limit_counter()
-    tally = {"braking": 0}
-    made: dict[str, Any] = {}
-
-    def on_step(acted_on: dict[str, Any], info: dict[str, Any]) -> None:
-        tally["braking"] += info.get("shield_qp_status", "optimal") != "optimal"
-        over(info, float(made["base"].data.time))
-
-    run = bench_controllers.run_episode(
+    run, over, braking = counted_episode(
         FREE if variant == "free" else controller,
         lambda: gym.make("phri_envs/LWR4Energy-v1", scenario=scenario, distance_sensing=sensing),
-        seed, on_build=lambda stepped: made.update(base=stepped.unwrapped), on_step=on_step)
-    info, steps, braking = run.info, run.steps, tally["braking"]
+        seed)
+    info, steps = run.info, run.steps
     m = info["episode_metrics"]
     events = [{"seed": seed, "variant": variant, "sensing": sensing, "region": e["region"],
                "robot_body": e["robot_body"], "peak_force_n": e["peak_force_n"],
@@ -163,6 +156,26 @@ def run_episode(job: tuple[Controller, int, str, str]) -> dict[str, Any]:
            "braking_steps": braking, "steps": steps,
            "sim_unstable": bool(info.get("sim_unstable", False))}
     return {"row": row, "events": events}
+
+
+def counted_episode(controller: Controller, make: Callable[[], Any], seed: int
+                    ) -> tuple[Any, over_limit_counter, int]:
+    """One episode of ``controller`` on the env ``make`` builds
+    (``bench_controllers.run_episode``), with the ground truth's limit ratio out of contact
+    counted (:class:`over_limit_counter`) and the steps the shield braked (a QP status other
+    than "optimal"): the run, the counter and that count."""
+    over = over_limit_counter()
+    tally = {"braking": 0}
+    made: dict[str, Any] = {}
+
+    def on_step(acted_on: dict[str, Any], info: dict[str, Any]) -> None:
+        tally["braking"] += info.get("shield_qp_status", "optimal") != "optimal"
+        over(info, float(made["base"].data.time))
+
+    run = bench_controllers.run_episode(
+        controller, make, seed, on_build=lambda stepped: made.update(base=stepped.unwrapped),
+        on_step=on_step)
+    return run, over, tally["braking"]
 
 
 class over_limit_counter:  # noqa: N801 (a callable, used like a function)

@@ -43,7 +43,6 @@ from typing import Any
 
 import numpy as np
 
-from phri_envs.bench import controllers as bench_controllers
 from phri_envs.bench.controllers import PAPER, Controller, run_jobs
 from phri_envs.bench.suite import SuiteOptions, SuiteResult
 
@@ -151,23 +150,15 @@ def run_episode(job: tuple[str, str, float, str, str, Controller]) -> dict[str, 
     import gymnasium as gym
 
     import phri_envs  # noqa: F401
-    from baselines.suite_energy import over_limit_counter
+    from baselines.suite_energy import counted_episode
 
     kind, segment, fraction, variant, sensing, controller = job
-    over = over_limit_counter()
-    tally = {"braking": 0}
-    made: dict[str, Any] = {}
-
-    def on_step(acted_on: dict[str, Any], info: dict[str, Any]) -> None:
-        tally["braking"] += info.get("shield_qp_status", "optimal") != "optimal"
-        over(info, float(made["base"].data.time))
-
-    run = bench_controllers.run_episode(
+    run, over, braking = counted_episode(
         PAPER_VARIANTS[variant] if controller.name == PAPER.name else controller,
         lambda: gym.make("phri_envs/LWR4Energy-v1",
                          scenario=scenario_of(kind, segment, fraction), distance_sensing=sensing),
-        0, on_build=lambda stepped: made.update(base=stepped.unwrapped), on_step=on_step)
-    info, braking = run.info, tally["braking"]
+        0)
+    info = run.info
     m = info["episode_metrics"]
     before = [e["energy_before_j"] for e in m["events"] if math.isfinite(e["energy_before_j"])]
     return {"controller": controller.name, "kind": kind, "segment": segment,
