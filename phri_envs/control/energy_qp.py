@@ -1017,6 +1017,10 @@ class EnergyQP:
             self.capsules = RobotCapsules(
                 robot_model, None if p.segments == SEGMENTS_ALL else p.segments)
             self._segment_joint_ids = self.capsules.joint_ids
+        #: Per capsule, its segment's name (an object array, gathered per pair).
+        self._capsule_segments = np.array(
+            [c.segment for c in self.capsules.capsules] if self.capsules else [], dtype=object)
+        self._pairs_cache: tuple[tuple[str, ...], tuple[NDArray[np.intp], ...]] | None = None
         self._joint_terms: tuple[FloatArray, ...] = ()
         self._zeros = np.zeros(n)
         self._drift_data = robot_model.model.createData()
@@ -1148,7 +1152,7 @@ class EnergyQP:
         tau_max = self.torque_limits_nm
         extra_G: list[FloatArray] = []  # blocks of rows
         extra_h: list[FloatArray] = []
-        extra_names: list[str | tuple[str, int]] = []  # (kind, pair): named when active
+        extra_names: list[str] = []  # of the rows of (16); those of (15) are named when active
 
         # (15): kinetic energy of each pair (segment, human point) toward the point at k+1.
         kin = (None if human is None
@@ -1203,12 +1207,8 @@ class EnergyQP:
                     h_block = np.empty(2 * i.size)
                     h_block[0::2] = approach_h
                     h_block[1::2] = scale[i] * (v_max[i] + kin.v_free[i])
-                    for pair in i.tolist():
-                        extra_names += [("kinetic_energy_approach", pair),
-                                        ("kinetic_energy_recede", pair)]
                 else:
                     block, h_block = rows, approach_h
-                    extra_names += [("kinetic_energy_approach", pair) for pair in i.tolist()]
                 extra_G.append(block)
                 extra_h.append(h_block)
 
@@ -1230,7 +1230,8 @@ class EnergyQP:
                                      extra_h, extra_names)
 
         # Every row, as C q_ddot <= d: G (torque, (15), (16)) then the box's -I and I.
-        m_g = 2 * n + len(extra_names)
+        stride = 2 if p.bound_receding else 1
+        m_g = 2 * n + stride * constrained_pairs.size + len(extra_names)
         C = np.empty((m_g + 2 * n, n))
         C[:n] = M
         C[n : 2 * n] = -M
@@ -1247,7 +1248,6 @@ class EnergyQP:
             # solution's torque, (15) linearised around it; solve again if (15) binds or
             # breaks there (first pass) or breaks by more than hold_tolerance (later ones).
             pairs = constrained_pairs
-            stride = 2 if p.bound_receding else 1
             approach = 2 * n + stride * np.arange(pairs.size)  # the kinetic block is first
             kinetic_end = 2 * n + stride * pairs.size
             t_hold = time.perf_counter()
@@ -1279,8 +1279,8 @@ class EnergyQP:
                     break
             t_solve += time.perf_counter() - t_hold  # the integration is not the solve
         if q_ddot is not None:
-            active = self._active_names(active_rows, extra_names, lb_pos >= lb_vel,
-                                        ub_pos <= ub_vel, kin)
+            active = self._active_names(active_rows, constrained_pairs, extra_names,
+                                        lb_pos >= lb_vel, ub_pos <= ub_vel, kin)
             tau = M @ q_ddot + b
         else:
             q_ddot, tau, active = self._brake(M, b, q_dot)
@@ -1371,8 +1371,6 @@ class EnergyQP:
             jdot_qdot_e = np.array(acc.linear)
         # The energy frame's pose, Jacobian and bias acceleration, for _energy_point.
         self._energy_terms = (placement, J6, acc)
-        if self.capsules is not None:
-            self._joint_terms = self._segment_joint_terms()
         M = np.array(pin.crba(m, d, q))  # crba fills the upper triangle
         M[self._lower] = M.T[self._lower]
         pin.cholesky.decompose(m, d)
@@ -1489,21 +1487,8 @@ class EnergyQP:
         q_i, v_i = self._integrate_hold(q, q_dot, tau)
         pin.computeJointJacobians(m, d, q_i)  # and the joint placements at q_i
         joints = kin.joint[pairs]
-        used = np.unique(joints)
-        count = len(self._segment_joint_ids)
-        J6 = np.zeros((count, 6, self.n_joints))
-        rotation = np.zeros((count, 3, 3))
-        origin = np.zeros((count, 3))
-        for k in used.tolist():
-            jid = self._segment_joint_ids[k]
-            J6[k] = pin.getJointJacobian(m, d, jid, _LWA)
-            rotation[k] = d.oMi[jid].rotation
-            origin[k] = d.oMi[jid].translation
+        origin, rotation, J6 = self._joint_placements(d)
         assert self.capsules is not None
-        for k in np.setdiff1d(np.arange(count), used).tolist():  # every capsule's joint
-            jid = self._segment_joint_ids[k]
-            rotation[k] = d.oMi[jid].rotation
-            origin[k] = d.oMi[jid].translation
         starts, ends = self.capsules.axes_from_joints(origin, rotation)
         near = self.capsules.nearest(starts, ends, kin.points,
                                      (kin.capsule[pairs], kin.point_key[pairs]))
@@ -1516,8 +1501,8 @@ class EnergyQP:
         # n^T (J_v - [r]x J_w) = n^T J_v - (n x r)^T J_w
         J_c = (np.einsum("pi,pij->pj", n, J6[joints, :3])
                - np.einsum("pi,pij->pj", _cross_rows(n, r), J6[joints, 3:]))
-        Minv = np.asarray(pin.computeMinverse(m, d, q_i))  # upper triangle only
-        Minv = np.triu(Minv) + np.triu(Minv, 1).T
+        Minv = np.array(pin.computeMinverse(m, d, q_i))  # upper triangle only
+        Minv[self._lower] = Minv.T[self._lower]
         inv_m = np.einsum("ij,jk,ik->i", J_c, Minv, J_c)
         return J_c @ v_i, inv_m
 
@@ -1527,20 +1512,27 @@ class EnergyQP:
         (world axes) and the classical linear and angular bias acceleration J_dot q_dot of
         the origin."""
         m, d = self._pin_model, self._pin_data
-        count = len(self._segment_joint_ids)
-        origin = np.empty((count, 3))
-        rotation = np.empty((count, 3, 3))
-        J6 = np.empty((count, 6, self.n_joints))
-        acc = np.empty((count, 6))
+        origin, rotation, J6 = self._joint_placements(d)
+        acc = np.empty((len(self._segment_joint_ids), 6))
         for k, jid in enumerate(self._segment_joint_ids):
-            oMi = d.oMi[jid]
-            origin[k] = oMi.translation
-            rotation[k] = oMi.rotation
-            J6[k] = pin.getJointJacobian(m, d, jid, _LWA)
             a = pin.getClassicalAcceleration(m, d, jid, _LWA)
             acc[k, :3] = a.linear
             acc[k, 3:] = a.angular
         return origin, rotation, J6[:, :3], J6[:, 3:], acc[:, :3], acc[:, 3:]
+
+    def _joint_placements(self, d: pin.Data) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Origin (world, m), rotation and Jacobian (6 x n, world axes) of each joint carrying
+        a capsule (``RobotCapsules.joint_ids``), from ``d`` after ``computeJointJacobians``."""
+        count = len(self._segment_joint_ids)
+        origin = np.empty((count, 3))
+        rotation = np.empty((count, 3, 3))
+        J6 = np.empty((count, 6, self.n_joints))
+        for k, jid in enumerate(self._segment_joint_ids):
+            oMi = d.oMi[jid]
+            origin[k] = oMi.translation
+            rotation[k] = oMi.rotation
+            J6[k] = pin.getJointJacobian(self._pin_model, d, jid, _LWA)
+        return origin, rotation, J6
 
     def _kinetic_pairs(
         self, human: HumanSensing, q: FloatArray, q_dot: FloatArray, Minv: FloatArray,
@@ -1572,22 +1564,10 @@ class EnergyQP:
             kin.e_limit = np.array([kinetic_energy_limit_j(distance, p)])
             return kin
         caps = self.capsules
-        if human.point_segments is None:
-            selection = None
-        else:
-            capsule_idx: list[int] = []
-            point_idx: list[int] = []
-            capsules_of = caps.capsules_of_segment
-            for j, name in enumerate(human.point_segments):
-                found = capsules_of.get(name)
-                if found is None:
-                    raise ValueError(f"human.point_segments: {name!r} is no moving robot "
-                                     f"body with a collision geom; valid choices: "
-                                     f"{list(caps.available_segments)}")
-                capsule_idx += found  # none: a segment the controller does not constrain
-                point_idx += [j] * len(found)
-            selection = (np.array(capsule_idx, dtype=np.intp),
-                         np.array(point_idx, dtype=np.intp))
+        selection = (None if human.point_segments is None
+                     else self._pairs_of_segments(human.point_segments))
+        # The joints' terms at this state, for this method, _point_terms and _hold_pairs.
+        self._joint_terms = self._segment_joint_terms()
         origin, rotation = self._joint_terms[:2]
         starts, ends = caps.axes_from_joints(origin, rotation)
         near = caps.nearest(starts, ends, points, selection)
@@ -1630,7 +1610,7 @@ class EnergyQP:
                    + np.einsum("pi,pi->p", w, r) * np.einsum("pi,pi->p", n, w)
                    - np.einsum("pi,pi->p", w, w) * np.einsum("pi,pi->p", n, r))
         kin = _Kinetic(per_segment=True,
-                       segment_names=[caps.capsules[k].segment for k in near.capsule.tolist()])
+                       segment_names=self._capsule_segments[near.capsule].tolist())
         kin.point_index = parent
         kin.point_key = near.point
         kin.real_points = human.human_points().shape[0]  # type: ignore[union-attr]
@@ -1648,6 +1628,29 @@ class EnergyQP:
         kin.r = r
         kin.r_local = np.einsum("pji,pj->pi", rotation[joint], r)  # R^T r
         return kin
+
+    def _pairs_of_segments(self, point_segments: tuple[str, ...]
+                           ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        """(capsule, point) indices of every capsule of each point's segment
+        (``HumanSensing.point_segments``); the last answer is kept, as the sensing's
+        segments seldom change from one step to the next."""
+        if self._pairs_cache is not None and self._pairs_cache[0] == point_segments:
+            return self._pairs_cache[1]
+        assert self.capsules is not None
+        caps = self.capsules
+        capsule_idx: list[int] = []
+        point_idx: list[int] = []
+        for j, name in enumerate(point_segments):
+            found = caps.capsules_of_segment.get(name)
+            if found is None:
+                raise ValueError(f"human.point_segments: {name!r} is no moving robot "
+                                 f"body with a collision geom; valid choices: "
+                                 f"{list(caps.available_segments)}")
+            capsule_idx += found  # none: a segment the controller does not constrain
+            point_idx += [j] * len(found)
+        selection = (np.array(capsule_idx, dtype=np.intp), np.array(point_idx, dtype=np.intp))
+        self._pairs_cache = (point_segments, selection)
+        return selection
 
     def _contact_pairs(self, kin: _Kinetic) -> list[tuple[int, str]]:
         """Per segment within ``contact_distance_m`` of a sensed point, its nearest pair
@@ -1681,8 +1684,7 @@ class EnergyQP:
 
     def _potential_rows(
         self, application: tuple[FloatArray, FloatArray, FloatArray], displacement: FloatArray,
-        label: str, G: list[FloatArray], h: list[FloatArray],
-        names: list[str | tuple[str, int]],
+        label: str, G: list[FloatArray], h: list[FloatArray], names: list[str],
     ) -> None:
         """The rows of (16) of one contact point: m_axes, its J and J_dot q_dot."""
         m_axes, J_point, a_point = application
@@ -1741,24 +1743,27 @@ class EnergyQP:
         return STATUS_OPTIMAL, np.asarray(x, dtype=float), np.flatnonzero(excess >= -_ACTIVE_TOL)
 
     def _active_names(
-        self, rows: NDArray[np.intp], extra_names: list[str | tuple[str, int]],
+        self, rows: NDArray[np.intp], kinetic_pairs: NDArray[np.intp], extra_names: list[str],
         lb_is_pos: NDArray[np.bool_], ub_is_pos: NDArray[np.bool_], kin: _Kinetic | None,
     ) -> tuple[str, ...]:
-        """Names of the active rows numbered as in :meth:`_solve_qp` (a (kind, pair) entry
-        of ``extra_names``: kind and the pair's label)."""
+        """Names of the active rows numbered as in :meth:`_solve_qp`: the torque rows, the
+        rows of (15) of ``kinetic_pairs`` (approach, then recede with ``bound_receding``),
+        those of ``extra_names``, the box."""
         n = self.n_joints
-        n_g = 2 * n + len(extra_names)
+        stride = 2 if self.params.bound_receding else 1
+        n_kinetic = 2 * n + stride * kinetic_pairs.size
+        n_g = n_kinetic + len(extra_names)
         names: list[str] = []
         for i in rows.tolist():
             if i < 2 * n:
                 names.append(self._torque_names[i])
+            elif i < n_kinetic:
+                assert kin is not None
+                pair, side = divmod(i - 2 * n, stride)
+                kind = "kinetic_energy_recede" if side else "kinetic_energy_approach"
+                names.append(kind + kin.label(int(kinetic_pairs[pair])))
             elif i < n_g:
-                extra = extra_names[i - 2 * n]
-                if isinstance(extra, tuple):
-                    assert kin is not None
-                    names.append(extra[0] + kin.label(extra[1]))
-                else:
-                    names.append(extra)
+                names.append(extra_names[i - n_kinetic])
             elif i < n_g + n:
                 j = i - n_g
                 names.append(f"{'position' if lb_is_pos[j] else 'velocity'}_min[{j}]")

@@ -207,55 +207,85 @@ class RobotCapsules:
             capsule, point = (a.ravel() for a in np.meshgrid(
                 np.arange(len(self.capsules)), np.arange(points.shape[0]), indexing="ij"))
         else:
-            capsule, point = (np.asarray(a, dtype=np.intp) for a in pairs)
-        a = starts[capsule]
-        axis = ends[capsule] - a
-        p = points[point]
-        length2 = np.einsum("ij,ij->i", axis, axis)
-        along = np.einsum("ij,ij->i", p - a, axis)
-        s_free = np.divide(along, length2, out=np.zeros_like(along), where=length2 > 0.0)
-        s = np.clip(s_free, 0.0, 1.0)
-        on_axis = a + s[:, None] * axis
-        offset = p - on_axis
-        gap = np.sqrt(np.einsum("ij,ij->i", offset, offset))
-        radius = self.radius_m[capsule]
+            capsule, point = (np.array(a, dtype=np.intp) for a in pairs)  # copies
+        axes = ends - starts
+        lengths2 = np.einsum("ij,ij->i", axes, axes)
         flat = self.flat_ends[capsule]
-        # A cylinder: the radial offset from the axis line and the overshoot past an end.
-        line = a + s_free[:, None] * axis
-        radial = p - line
-        rho = np.sqrt(np.einsum("ij,ij->i", radial, radial))
-        length = np.sqrt(length2)
-        overshoot = (np.abs(s_free - 0.5) - 0.5) * length  # > 0 beyond an end (m)
-        keep = np.where(flat, (rho >= ON_AXIS_M) | (overshoot > 0.0), gap >= ON_AXIS_M)
-        (capsule, point, p, on_axis, offset, gap, radius, flat, radial, rho, overshoot,
-         axis, length) = (x[keep] for x in (capsule, point, p, on_axis, offset, gap, radius,
-                                            flat, radial, rho, overshoot, axis, length))
-        point_c = np.empty_like(p)
-        n = np.empty_like(p)
-        distance = np.empty(p.shape[0])
-        # Capsules and spheres (module docstring).
-        cap = ~flat
-        n[cap] = offset[cap] / gap[cap, None]
-        point_c[cap] = on_axis[cap] + np.minimum(radius[cap], gap[cap])[:, None] * n[cap]
-        distance[cap] = gap[cap] - radius[cap]
-        if flat.any():
-            f = flat
-            unit_radial = np.divide(radial[f], rho[f, None], out=np.zeros_like(radial[f]),
-                                    where=rho[f, None] >= ON_AXIS_M)
-            rim = on_axis[f] + np.minimum(rho[f], radius[f])[:, None] * unit_radial
-            outside = (rho[f] > radius[f]) | (overshoot[f] > 0.0)
-            delta = p[f] - rim
-            dist_out = np.sqrt(np.einsum("ij,ij->i", delta, delta))
-            axis_unit = axis[f] / np.where(length[f] > 0.0, length[f], 1.0)[:, None]
-            # Inside: the nearer of the mantle (radially out) and the end face (along the
-            # axis, toward the nearer end).
-            side = np.sign(np.einsum("ij,ij->i", p[f] - on_axis[f], axis_unit))
-            side = np.where(side == 0.0, 1.0, side)
-            to_mantle, to_end = radius[f] - rho[f], -overshoot[f]
-            inward_n = np.where((to_mantle <= to_end)[:, None] & (rho[f, None] >= ON_AXIS_M),
-                                unit_radial, side[:, None] * axis_unit)
-            n[f] = np.where(outside[:, None],
-                            delta / np.where(dist_out > 0.0, dist_out, 1.0)[:, None], inward_n)
-            point_c[f] = np.where(outside[:, None], rim, p[f])
-            distance[f] = np.where(outside, dist_out, -np.minimum(to_mantle, to_end))
+        if not flat.any():  # capsules and spheres only
+            point_c, n, distance, keep = _nearest_rounded(
+                starts[capsule], axes[capsule], lengths2[capsule], points[point],
+                self.radius_m[capsule])
+        else:
+            point_c = np.empty((capsule.size, 3))
+            n = np.empty_like(point_c)
+            distance = np.empty(capsule.size)
+            keep = np.empty(capsule.size, dtype=bool)
+            for rows, shape in ((np.flatnonzero(~flat), _nearest_rounded),
+                                (np.flatnonzero(flat), _nearest_flat)):
+                k = capsule[rows]
+                point_c[rows], n[rows], distance[rows], keep[rows] = shape(
+                    starts[k], axes[k], lengths2[k], points[point[rows]], self.radius_m[k])
+        if not keep.all():
+            capsule, point, point_c, n, distance = (
+                x[keep] for x in (capsule, point, point_c, n, distance))
         return NearestOnCapsules(capsule, point, point_c, n, distance)
+
+
+def _nearest_rounded(
+    a: FloatArray, axis: FloatArray, length2: FloatArray, p: FloatArray, radius: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.bool_]]:
+    """C, n, distance and whether defined (the point off the axis) of capsules and spheres
+    (axes a -> a + axis, squared lengths, radii) to points p, row by row (module
+    docstring); the rows not defined hold no values."""
+    along = np.einsum("ij,ij->i", p - a, axis)
+    s = np.divide(along, length2, out=np.zeros_like(along), where=length2 > 0.0)
+    on_axis = a + np.clip(s, 0.0, 1.0)[:, None] * axis
+    offset = p - on_axis
+    gap = np.sqrt(np.einsum("ij,ij->i", offset, offset))
+    keep = gap >= ON_AXIS_M
+    n = _unit_rows(offset, gap, keep)
+    point_c = on_axis + np.minimum(radius, gap)[:, None] * n
+    return point_c, n, gap - radius, keep
+
+
+def _nearest_flat(
+    a: FloatArray, axis: FloatArray, length2: FloatArray, p: FloatArray, radius: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.bool_]]:
+    """As :func:`_nearest_rounded`, for cylinders (flat ends)."""
+    along = np.einsum("ij,ij->i", p - a, axis)
+    s_free = np.divide(along, length2, out=np.zeros_like(along), where=length2 > 0.0)
+    on_axis = a + np.clip(s_free, 0.0, 1.0)[:, None] * axis
+    # The radial offset from the axis line and the overshoot past an end.
+    radial = p - (a + s_free[:, None] * axis)
+    rho = np.sqrt(np.einsum("ij,ij->i", radial, radial))
+    length = np.sqrt(length2)
+    overshoot = (np.abs(s_free - 0.5) - 0.5) * length  # > 0 beyond an end (m)
+    off_axis = rho >= ON_AXIS_M
+    beyond_end = overshoot > 0.0
+    unit_radial = _unit_rows(radial, rho, off_axis)
+    rim = on_axis + np.minimum(rho, radius)[:, None] * unit_radial
+    delta = p - rim
+    dist_out = np.sqrt(np.einsum("ij,ij->i", delta, delta))
+    n = delta / np.where(dist_out > 0.0, dist_out, 1.0)[:, None]
+    outside = (rho > radius) | beyond_end
+    if outside.all():
+        return rim, n, dist_out, off_axis | beyond_end
+    # Inside: C is P; n toward the nearer of the mantle (radially out) and the end face
+    # (along the axis, toward the nearer end).
+    axis_unit = axis / np.where(length > 0.0, length, 1.0)[:, None]
+    side = np.sign(np.einsum("ij,ij->i", p - on_axis, axis_unit))
+    side = np.where(side == 0.0, 1.0, side)
+    to_mantle, to_end = radius - rho, -overshoot
+    inward_n = np.where(((to_mantle <= to_end) & off_axis)[:, None], unit_radial,
+                        side[:, None] * axis_unit)
+    n = np.where(outside[:, None], n, inward_n)
+    point_c = np.where(outside[:, None], rim, p)
+    distance = np.where(outside, dist_out, -np.minimum(to_mantle, to_end))
+    return point_c, n, distance, off_axis | beyond_end
+
+
+def _unit_rows(v: FloatArray, norm: FloatArray, defined: NDArray[np.bool_]) -> FloatArray:
+    """v / norm row by row where defined, zeros elsewhere."""
+    if defined.all():
+        return v / norm[:, None]
+    return np.divide(v, norm[:, None], out=np.zeros_like(v), where=defined[:, None])
