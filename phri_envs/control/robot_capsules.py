@@ -237,9 +237,8 @@ def _nearest_rounded(
     """C, n, distance and whether defined (the point off the axis) of capsules and spheres
     (axes a -> a + axis, squared lengths, radii) to points p, row by row (module
     docstring); the rows not defined hold no values."""
-    along = np.einsum("ij,ij->i", p - a, axis)
-    s = np.divide(along, length2, out=np.zeros_like(along), where=length2 > 0.0)
-    on_axis = a + np.clip(s, 0.0, 1.0)[:, None] * axis
+    s = np.einsum("ij,ij->i", p - a, axis) / np.where(length2 > 0.0, length2, 1.0)
+    on_axis = a + np.minimum(np.maximum(s, 0.0), 1.0)[:, None] * axis
     offset = p - on_axis
     gap = np.sqrt(np.einsum("ij,ij->i", offset, offset))
     keep = gap >= ON_AXIS_M
@@ -252,9 +251,8 @@ def _nearest_flat(
     a: FloatArray, axis: FloatArray, length2: FloatArray, p: FloatArray, radius: FloatArray,
 ) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.bool_]]:
     """As :func:`_nearest_rounded`, for cylinders (flat ends)."""
-    along = np.einsum("ij,ij->i", p - a, axis)
-    s_free = np.divide(along, length2, out=np.zeros_like(along), where=length2 > 0.0)
-    on_axis = a + np.clip(s_free, 0.0, 1.0)[:, None] * axis
+    s_free = np.einsum("ij,ij->i", p - a, axis) / np.where(length2 > 0.0, length2, 1.0)
+    on_axis = a + np.minimum(np.maximum(s_free, 0.0), 1.0)[:, None] * axis
     # The radial offset from the axis line and the overshoot past an end.
     radial = p - (a + s_free[:, None] * axis)
     rho = np.sqrt(np.einsum("ij,ij->i", radial, radial))
