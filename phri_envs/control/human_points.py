@@ -79,8 +79,10 @@ class HumanPointTracker:
         self._segments: tuple[str, ...] = ()
         self._prev_capture_s = math.nan
         self._prev_points = np.zeros((0, 3))
-        self._prev_segments: tuple[str, ...] = ()
         self._velocity = np.zeros((0, 3))
+        # The segments as integer codes (one per name seen), this capture's and the last's.
+        self._code_of: dict[str, int] = {}
+        self._codes = self._prev_codes = np.zeros(0, dtype=np.intp)
 
     def predict(
         self, points_m: FloatArray, segments: Sequence[str], time_s: float, age_s: float,
@@ -105,7 +107,10 @@ class HumanPointTracker:
                 and names == self._segments and points.shape == self._points.shape
                 and np.array_equal(points, self._points)):
             self._prev_capture_s, self._prev_points = self._capture_s, self._points
-            self._prev_segments = self._segments
+            self._prev_codes = self._codes
+            if names != self._segments:
+                self._codes = np.array([self._code_of.setdefault(x, len(self._code_of))
+                                        for x in names], dtype=np.intp)
             self._capture_s, self._points, self._segments = capture, points.copy(), names
             self._velocity = self._estimate()
         if not self.params.extrapolate or points.shape[0] == 0:
@@ -120,13 +125,14 @@ class HumanPointTracker:
         if not (dt > 1e-9) or self._prev_points.shape[0] == 0:
             return velocity
         # Every current point against every previous one of the same segment, at once.
-        same = np.asarray(self._segments)[:, None] == np.asarray(self._prev_segments)[None, :]
-        gap = self._points[:, None, :] - self._prev_points[None, :, :]
-        dist = np.where(same, np.sqrt(np.einsum("ijk,ijk->ij", gap, gap)), math.inf)
+        current, previous = np.nonzero(self._codes[:, None] == self._prev_codes[None, :])
+        gap = self._points[current] - self._prev_points[previous]
+        dist = np.full((self._points.shape[0], self._prev_points.shape[0]), math.inf)
+        dist[current, previous] = np.sqrt(np.einsum("ij,ij->i", gap, gap))
         nearest = np.argmin(dist, axis=1)
         rows = np.arange(self._points.shape[0])
         matched = dist[rows, nearest] < p.match_distance_m
-        v = gap[rows, nearest] / dt
+        v = (self._points - self._prev_points[nearest]) / dt
         speed = np.sqrt(np.einsum("ij,ij->i", v, v))
         scale = np.minimum(1.0, p.max_speed_m_s / np.maximum(speed, 1e-12))
         velocity[matched] = (v * scale[:, None])[matched]
