@@ -210,21 +210,24 @@ class RobotCapsules:
             capsule, point = (np.array(a, dtype=np.intp) for a in pairs)  # copies
         axes = ends - starts
         lengths2 = np.einsum("ij,ij->i", axes, axes)
+        a, axis, length2 = starts[capsule], axes[capsule], lengths2[capsule]
+        p, radius = points[point], self.radius_m[capsule]
+        # A's position along the axis, free and clamped to its ends.
+        s_free = np.einsum("ij,ij->i", p - a, axis) / np.where(length2 > 0.0, length2, 1.0)
+        on_axis = a + np.minimum(np.maximum(s_free, 0.0), 1.0)[:, None] * axis
         flat = self.flat_ends[capsule]
-        if not flat.any():  # capsules and spheres only
-            point_c, n, distance, keep = _nearest_rounded(
-                starts[capsule], axes[capsule], lengths2[capsule], points[point],
-                self.radius_m[capsule])
+        if flat.all():
+            point_c, n, distance, keep = _nearest_flat(a, axis, length2, p, radius, s_free,
+                                                       on_axis)
         else:
-            point_c = np.empty((capsule.size, 3))
-            n = np.empty_like(point_c)
-            distance = np.empty(capsule.size)
-            keep = np.empty(capsule.size, dtype=bool)
-            for rows, shape in ((np.flatnonzero(~flat), _nearest_rounded),
-                                (np.flatnonzero(flat), _nearest_flat)):
-                k = capsule[rows]
-                point_c[rows], n[rows], distance[rows], keep[rows] = shape(
-                    starts[k], axes[k], lengths2[k], points[point[rows]], self.radius_m[k])
+            point_c, n, distance, keep = _nearest_rounded(p, radius, on_axis)
+            if flat.any():  # both shapes: each row takes its own
+                f_point_c, f_n, f_distance, f_keep = _nearest_flat(
+                    a, axis, length2, p, radius, s_free, on_axis)
+                point_c = np.where(flat[:, None], f_point_c, point_c)
+                n = np.where(flat[:, None], f_n, n)
+                distance = np.where(flat, f_distance, distance)
+                keep = np.where(flat, f_keep, keep)
         if not keep.all():
             capsule, point, point_c, n, distance = (
                 x[keep] for x in (capsule, point, point_c, n, distance))
@@ -232,13 +235,11 @@ class RobotCapsules:
 
 
 def _nearest_rounded(
-    a: FloatArray, axis: FloatArray, length2: FloatArray, p: FloatArray, radius: FloatArray,
+    p: FloatArray, radius: FloatArray, on_axis: FloatArray,
 ) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.bool_]]:
     """C, n, distance and whether defined (the point off the axis) of capsules and spheres
-    (axes a -> a + axis, squared lengths, radii) to points p, row by row (module
+    of these radii to points p, row by row, from the axis points A nearest them (module
     docstring); the rows not defined hold no values."""
-    s = np.einsum("ij,ij->i", p - a, axis) / np.where(length2 > 0.0, length2, 1.0)
-    on_axis = a + np.minimum(np.maximum(s, 0.0), 1.0)[:, None] * axis
     offset = p - on_axis
     gap = np.sqrt(np.einsum("ij,ij->i", offset, offset))
     keep = gap >= ON_AXIS_M
@@ -249,10 +250,10 @@ def _nearest_rounded(
 
 def _nearest_flat(
     a: FloatArray, axis: FloatArray, length2: FloatArray, p: FloatArray, radius: FloatArray,
+    s_free: FloatArray, on_axis: FloatArray,
 ) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.bool_]]:
-    """As :func:`_nearest_rounded`, for cylinders (flat ends)."""
-    s_free = np.einsum("ij,ij->i", p - a, axis) / np.where(length2 > 0.0, length2, 1.0)
-    on_axis = a + np.minimum(np.maximum(s_free, 0.0), 1.0)[:, None] * axis
+    """As :func:`_nearest_rounded`, for cylinders (flat ends; axes a -> a + axis, squared
+    lengths, the points' positions along the axes free and clamped)."""
     # The radial offset from the axis line and the overshoot past an end.
     radial = p - (a + s_free[:, None] * axis)
     rho = np.sqrt(np.einsum("ij,ij->i", radial, radial))
