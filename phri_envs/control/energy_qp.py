@@ -1513,26 +1513,18 @@ class EnergyQP:
         the origin."""
         m, d = self._pin_model, self._pin_data
         origin, rotation, J6 = self._joint_placements(d)
-        acc = np.empty((len(self._segment_joint_ids), 6))
-        for k, jid in enumerate(self._segment_joint_ids):
-            a = pin.getClassicalAcceleration(m, d, jid, _LWA)
-            acc[k, :3] = a.linear
-            acc[k, 3:] = a.angular
+        acc = np.array([pin.getClassicalAcceleration(m, d, jid, _LWA).vector
+                        for jid in self._segment_joint_ids])  # linear, angular
         return origin, rotation, J6[:, :3], J6[:, 3:], acc[:, :3], acc[:, 3:]
 
     def _joint_placements(self, d: pin.Data) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Origin (world, m), rotation and Jacobian (6 x n, world axes) of each joint carrying
         a capsule (``RobotCapsules.joint_ids``), from ``d`` after ``computeJointJacobians``."""
-        count = len(self._segment_joint_ids)
-        origin = np.empty((count, 3))
-        rotation = np.empty((count, 3, 3))
-        J6 = np.empty((count, 6, self.n_joints))
-        for k, jid in enumerate(self._segment_joint_ids):
-            oMi = d.oMi[jid]
-            origin[k] = oMi.translation
-            rotation[k] = oMi.rotation
-            J6[k] = pin.getJointJacobian(self._pin_model, d, jid, _LWA)
-        return origin, rotation, J6
+        oMi = d.oMi
+        placement = np.array([oMi[jid].homogeneous for jid in self._segment_joint_ids])
+        J6 = np.array([pin.getJointJacobian(self._pin_model, d, jid, _LWA)
+                       for jid in self._segment_joint_ids])
+        return placement[:, :3, 3], placement[:, :3, :3], J6
 
     def _kinetic_pairs(
         self, human: HumanSensing, q: FloatArray, q_dot: FloatArray, Minv: FloatArray,
