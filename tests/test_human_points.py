@@ -45,6 +45,23 @@ def test_points_match_within_their_segment_and_the_match_distance_only() -> None
     np.testing.assert_allclose(predicted[1:], after[1:], atol=1e-12)
 
 
+def test_points_match_by_segment_name_when_the_publication_changes() -> None:
+    """Segments reordered, one gone and one new between captures: each point matches the
+    previous points of its own segment only, by name."""
+    tracker = HumanPointTracker(TrackerParams(match_distance_m=0.05))
+    tracker.predict(np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]]),
+                    ("link5", "tool", "link3"), 0.0, 0.0, 0.01)
+    after = np.array([[1.01, 0.0, 0.0], [0.0, 0.02, 0.0], [2.0, 0.0, 0.0]])
+    predicted = tracker.predict(after, ("tool", "link5", "link4"), 0.01, 0.0, 0.01)
+    np.testing.assert_allclose(predicted[0], [1.02, 0.0, 0.0], atol=1e-12)  # 1 m/s
+    np.testing.assert_allclose(predicted[1], [0.0, 0.04, 0.0], atol=1e-12)  # 2 m/s
+    np.testing.assert_allclose(predicted[2], after[2], atol=1e-12)  # link 3's is not link 4's
+    # The next capture, with the same names, keeps matching by name.
+    step = np.array([[0.01, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.01, 0.0]])
+    predicted = tracker.predict(after + step, ("tool", "link5", "link4"), 0.02, 0.0, 0.01)
+    np.testing.assert_allclose(predicted, after + 2 * step, atol=1e-12)
+
+
 def test_the_speed_is_capped_at_the_iso_13855_hand_speed() -> None:
     tracker = HumanPointTracker(TrackerParams(match_distance_m=0.5))
     tracker.predict(np.zeros((1, 3)), ("tool",), 0.0, 0.0, 0.1)
