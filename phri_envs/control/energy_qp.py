@@ -207,9 +207,9 @@ Per segment (``segments="all"``, the default)
     (``python -m phri_envs.bench.qp_perf``, 300 random states with 12 human points around
     the arm, 8 per segment: 212 pairs, virtual ones included, 206 of them with rows, 413
     rows of (15); CPU time per cycle, median of the best of 3, on a machine shared with
-    other jobs): 1.85 ms per segment against 0.58 ms for the end effector alone (1.28 ms
-    without the virtual points); the end effector's 0.58 ms there was 118 us on the quiet
-    machine, so about 0.4 ms per segment: well inside the 15 ms period.
+    other jobs): 1.14 ms per segment against 0.49 ms for the end effector alone (0.90 ms
+    without the virtual points); scaled by the end effector's 118 us on the quiet machine,
+    about 0.3 ms per segment: well inside the 15 ms period.
 
 Limit (9)-(10) outside [d_safe, d_max]
     Below d_safe the limit is held at E_c_safe: f(d) < 0 there would make it negative (and
