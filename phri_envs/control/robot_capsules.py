@@ -212,7 +212,7 @@ class RobotCapsules:
         lengths2 = np.einsum("ij,ij->i", axes, axes)
         a, axis, length2 = starts[capsule], axes[capsule], lengths2[capsule]
         p, radius = points[point], self.radius_m[capsule]
-        # A's position along the axis, free and clamped to its ends.
+        # P's position along the axis (a fraction of it), free and clamped to its ends: A.
         s_free = np.einsum("ij,ij->i", p - a, axis) / np.where(length2 > 0.0, length2, 1.0)
         on_axis = a + np.minimum(np.maximum(s_free, 0.0), 1.0)[:, None] * axis
         flat = self.flat_ends[capsule]
