@@ -9,7 +9,8 @@ the physics of the same scene in the same run (the ratios are what to compare be
 on a loaded machine). The named components are timed with ``time.thread_time_ns`` (CPU time
 of this thread) by wrapping the methods below for the duration of the run:
 
-- ``policy``: the policy's call (``paper_policy`` or the random actions' lookup);
+- ``policy``: the policy's call (``paper_policy`` or the random actions' lookup), all of it: a
+  component's code it runs (the LWR4 task QP's ``EnergyQP.solve``) counts here only;
 - ``shield``: ``KR5Supervisor.step`` / ``EnergyQP.solve`` inside the shields;
 - ``humans``: ``ScenarioRunner.before_step`` (behaviours and the human driver);
 - ``physics``: ``World.step`` (the substeps, and whatever runs inside them);
@@ -80,10 +81,13 @@ CASES: tuple[EnvCase, ...] = (
 
 @dataclass
 class _Clock:
-    """CPU nanoseconds per component, and the nesting depth of the running wrappers."""
+    """CPU nanoseconds and calls per component; while ``in_policy`` (the policy's own call,
+    which may run a component's code, e.g. the LWR4 task QP's ``EnergyQP.solve``) nothing
+    is counted to a component: it is the policy's."""
 
     ns: defaultdict[str, int]
     calls: defaultdict[str, int]
+    in_policy: bool = False
 
 
 def _resolve(path: str) -> tuple[type, str] | None:
@@ -122,6 +126,8 @@ def _timed(clock: _Clock) -> Iterator[None]:
 
 def _wrap(inner: Callable[..., Any], name: str, clock: _Clock) -> Callable[..., Any]:
     def timed(*args: Any, **kwargs: Any) -> Any:
+        if clock.in_policy:
+            return inner(*args, **kwargs)
         c0 = time.thread_time_ns()
         try:
             return inner(*args, **kwargs)
@@ -159,7 +165,9 @@ def measure(case: EnvCase, steps: int = 2000, block: int = 200, seed: int = 0,
             ended = False
             for _ in range(min(block, steps - done)):
                 c0 = time.thread_time_ns()
+                clock.in_policy = True
                 action = policy(obs)
+                clock.in_policy = False
                 c1 = time.thread_time_ns()
                 obs, _, terminated, truncated, _ = env.step(action)
                 c2 = time.thread_time_ns()
