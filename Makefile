@@ -23,6 +23,10 @@ CONSTRAINTS ?= constraints.txt
 PIN    := $(if $(CONSTRAINTS),-c $(CONSTRAINTS))
 
 BENCH_ARGS ?=
+# OpenBLAS's matrix kernels, fixed for every target: the CPU's own choice (AVX2 or AVX-512
+# kernels) rounds products differently and moves the contact figures of the reference
+# results (phri_envs/bench/provenance.py); Haswell's run on every x86-64 CPU with AVX2.
+export OPENBLAS_CORETYPE ?= Haswell
 # pytest-xdist workers of make test (one per core: the suite is CPU-bound).
 TEST_WORKERS ?= auto
 

@@ -2,7 +2,8 @@
 
 ``test_a_fresh_run_reproduces_the_shipped_reference`` runs the deterministic suites
 (``phri_envs.bench.reference.DETERMINISTIC_SUITES``: paper, detection, energy, faults) with
-the options the reference was made with (the quick default: seeds 0-3), in two worker
+the options and the OpenBLAS kernels the reference was made with (the quick default: seeds
+0-3; ``OPENBLAS_CORETYPE``, ``phri_envs.bench.provenance``), in two worker
 processes (the results do not depend on the count; about 90-100 s of CPU, a minute on 2
 cores), and compares every figure with ``baselines/results/<suite>.json``: counts exactly,
 floats within ``reference.REL_TOL`` (timings excluded). It skips, saying why, only when the
@@ -34,10 +35,18 @@ REFERENCE = Path(os.environ.get("PHRI_REFERENCE_DIR", reference.REFERENCE_DIR))
 SUITES = reference.DETERMINISTIC_SUITES
 
 
+def _blas_coretype(suite: str) -> str:
+    """The OpenBLAS kernels ``suite``'s reference was made with (the fresh run uses them)."""
+    made_by = reference.load(REFERENCE, suite).get("provenance") or {}
+    return str(made_by.get("blas_coretype", provenance.REFERENCE_BLAS_CORETYPE))
+
+
 def _skip_reason(suite: str) -> str:
-    """Why ``suite``'s reference cannot be reproduced here ("" when it must be)."""
+    """Why ``suite``'s reference cannot be reproduced here ("" when it must be): other
+    versions or CPU architecture (the fresh run is given the reference's OpenBLAS kernels)."""
     made_by = reference.load(REFERENCE, suite).get("provenance")
-    return reference.describe_mismatch(reference.version_mismatch(made_by))
+    here = {**provenance.record(commit=""), "blas_coretype": _blas_coretype(suite)}
+    return reference.describe_mismatch(reference.version_mismatch(made_by, here))
 
 
 def _options(suite: str) -> tuple[bool, tuple[int, ...]]:
@@ -49,13 +58,18 @@ def _options(suite: str) -> tuple[bool, tuple[int, ...]]:
 def fresh_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """One phri-bench run of every comparable suite with the reference's options."""
     out = tmp_path_factory.mktemp("bench")
-    groups: dict[tuple[bool, tuple[int, ...]], list[str]] = {}
+    groups: dict[tuple[bool, tuple[int, ...], str], list[str]] = {}
     for suite in SUITES:
         if not _skip_reason(suite):
-            groups.setdefault(_options(suite), []).append(suite)
-    env = {**os.environ, "PHRI_BENCH_BAR": "0", "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+            groups.setdefault((*_options(suite), _blas_coretype(suite)), []).append(suite)
     workers = str(max(1, min(os.cpu_count() or 1, 2)))
-    for (quick, seeds), suites in groups.items():
+    for (quick, seeds, blas), suites in groups.items():
+        env = {**os.environ, "PHRI_BENCH_BAR": "0",
+               "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+        if blas == "auto":
+            env.pop(provenance.BLAS_CORETYPE_VARIABLE, None)
+        else:
+            env[provenance.BLAS_CORETYPE_VARIABLE] = blas
         argv = [sys.executable, "-m", "phri_envs.bench.cli", "--out", str(out), "--workers",
                 workers, "--seeds", ",".join(map(str, seeds)),
                 *(["--full"] if not quick else []), *[a for s in suites for a in ("--suite", s)]]

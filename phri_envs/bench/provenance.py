@@ -11,11 +11,20 @@ a fresh run with the shipped reference only when :func:`numerics_key` of both ag
 The exact versions the shipped reference is made with are pinned in ``constraints.txt`` at
 the repository root (``make lock`` writes it from the current virtualenv; ``make install``
 installs with it).
+
+The same versions are not enough on another CPU: numpy's OpenBLAS picks its matrix kernels
+for the CPU it runs on (Haswell's AVX2 kernels, SkylakeX's or Zen's AVX-512 ones, ...), whose
+products differ in the last bits, and contact dynamics amplify those bits into figures that
+differ in their third digit. ``OPENBLAS_CORETYPE`` fixes the kernels: the Makefile sets it
+to :data:`REFERENCE_BLAS_CORETYPE` (AVX2, on every x86-64 CPU of the last decade) for every
+target, the reference is made with it, and :func:`record` notes it (``blas_coretype``:
+"auto" when unset, the CPU's own choice).
 """
 
 from __future__ import annotations
 
 import importlib.metadata
+import os
 import platform
 import subprocess
 from pathlib import Path
@@ -27,6 +36,10 @@ NUMERICS_DISTRIBUTIONS: tuple[str, ...] = (
     "mujoco", "numpy", "pin", "daqp", "qpsolvers", "scipy", "gymnasium", "torch",
     "stable-baselines3",
 )
+#: The environment variable that fixes OpenBLAS's kernels (module docstring), and the
+#: kernels the shipped reference is made with (``make`` sets it).
+BLAS_CORETYPE_VARIABLE = "OPENBLAS_CORETYPE"
+REFERENCE_BLAS_CORETYPE = "Haswell"
 #: This package's distribution name.
 PACKAGE = "phri_envs"
 #: The value recorded for a distribution that is not installed.
@@ -48,6 +61,12 @@ def versions() -> dict[str, str]:
     return out
 
 
+def blas_coretype() -> str:
+    """The OpenBLAS kernels this process was started with (``OPENBLAS_CORETYPE``), or
+    "auto" (the CPU's own choice) when it is unset."""
+    return os.environ.get(BLAS_CORETYPE_VARIABLE, "").strip() or "auto"
+
+
 def git_commit(root: Path | None = None) -> str:
     """The checkout's HEAD commit, with " (uncommitted changes)" when tracked files differ
     from it, or "unknown" outside a git checkout. ``root`` defaults to this repository."""
@@ -65,23 +84,26 @@ def git_commit(root: Path | None = None) -> str:
 
 
 def record(commit: str | None = None) -> dict[str, Any]:
-    """The provenance of a run: ``versions``, ``machine`` (the CPU architecture), ``system``
-    and ``git_commit`` (:func:`git_commit` unless given: pass the commit taken when the run
-    started, before it wrote anything)."""
+    """The provenance of a run: ``versions``, ``machine`` (the CPU architecture),
+    ``blas_coretype`` (:func:`blas_coretype`), ``system`` and ``git_commit``
+    (:func:`git_commit` unless given: pass the commit taken when the run started, before it
+    wrote anything)."""
     return {"versions": versions(), "machine": platform.machine(),
+            "blas_coretype": blas_coretype(),
             "system": f"{platform.system()} {platform.release()}",
             "git_commit": git_commit() if commit is None else commit}
 
 
 def numerics_key(provenance: dict[str, Any]) -> dict[str, str]:
     """What must agree for two runs to be bit-identical: the dependency versions, Python's
-    minor version (its patch releases do not touch float arithmetic) and the CPU
-    architecture; not this package's version, nor the commit: those are what a reference
-    check tests."""
+    minor version (its patch releases do not touch float arithmetic), the CPU architecture
+    and the OpenBLAS kernels; not this package's version, nor the commit: those are what a
+    reference check tests."""
     shown = {k: str(v) for k, v in provenance.get("versions", {}).items() if k != PACKAGE}
     if "python" in shown:
         shown["python"] = ".".join(shown["python"].split(".")[:2])
     shown["machine"] = str(provenance.get("machine", "unknown"))
+    shown["blas_coretype"] = str(provenance.get("blas_coretype", "not recorded"))
     return shown
 
 

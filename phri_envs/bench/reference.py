@@ -6,8 +6,10 @@ counts, labels and every other non-float value exactly, floats within ``REL_TOL`
 or ``ABS_TOL`` (absolute). Same versions on the same CPU architecture give bit-identical
 results (``tests/test_determinism.py``), so any difference means the code changed the
 figures and the reference is stale; the tolerance, far below the 3 significant digits the
-summaries print and far above float64 rounding, only admits last-bit differences of a
-different CPU or BLAS build of the same versions. Not compared: the timings (``wall_s``,
+summaries print and far above float64 rounding, only admits last-bit differences. Other
+OpenBLAS kernels (another CPU) move the contact figures by more than that: a run is
+comparable only with the reference's kernels (``provenance.blas_coretype``, which the
+Makefile fixes). Not compared: the timings (``wall_s``,
 ``cpu_s``), the worker count (results do not depend on it) and the provenance itself.
 
 Controllers: a run lists its controllers in ``options.controllers`` (``paper`` alone by
