@@ -954,8 +954,8 @@ class HumanDriver:
         self._last_goal: dict[str, tuple[FloatArray, FloatArray]] = {}
         self._last_quat: dict[str, FloatArray] = {}
         self._rest_cache: dict[tuple, dict[str, tuple[FloatArray, FloatArray]]] = {}
-        # An arm's rest layout about the base (_posture_layout) by (side, heading, angle).
-        self._layout_cache: dict[tuple, dict[str, tuple[FloatArray, FloatArray]]] = {}
+        # An arm's turn and orientations in a posture (_posture_turn) by (side, heading, angle).
+        self._layout_cache: dict[tuple, tuple[FloatArray, dict[str, FloatArray]]] = {}
         # Steady state (every goal equal to the last one, feedforward only, no hand
         # command): the arguments it holds for, and the mocap poses and targets it gives.
         self._steady_key: tuple | None = None
@@ -1261,41 +1261,45 @@ class HumanDriver:
         self, side: str, base: FloatArray, yaw: float, posture: float
     ) -> dict[str, tuple[FloatArray, FloatArray]]:
         """Rest poses of an arm's segments in a posture: forearm and hand turned down about
-        the elbow by ``posture * 90 deg`` (:meth:`HumanHandles.posture_hand_pos`). The
-        layout about the base depends on the heading and the posture alone (cached); the
-        base translates it."""
+        the elbow by ``posture * 90 deg`` (:meth:`HumanHandles.posture_hand_pos`). What
+        depends on the heading and the posture alone (the turn, the orientations) is cached
+        (:meth:`_posture_turn`); the positions follow the base."""
+        h = self.handles
         theta = 0.5 * math.pi * min(max(posture, 0.0), 1.0)
         key = (side, float(yaw), theta)
-        layout = self._layout_cache.get(key)
-        if layout is None:
-            layout = self._posture_layout(side, yaw, theta)
+        turn = self._layout_cache.get(key)
+        if turn is None:
+            turn = self._posture_turn(side, yaw, theta)
             if len(self._layout_cache) > 64:
                 self._layout_cache.clear()
-            self._layout_cache[key] = layout
+            self._layout_cache[key] = turn
+        R_turn, quats = turn
+        c = _arm_frame(h, side, yaw)
+        frame = _rest_frame(h, yaw)
         base = np.asarray(base)
-        return {seg: (base + offset, q) for seg, (offset, q) in layout.items()}
+        shoulder = (base + frame.offset["torso"]) + frame.shoulder[side]
+        elbow = shoulder + h.arms[side].upper_arm_m * c.rest_upper
+        out: dict[str, tuple[FloatArray, FloatArray]] = {}
+        for segment, seg in zip(ARM_SEGMENTS, c.names, strict=True):
+            p = base + frame.offset[seg]
+            if segment != "upper_arm":
+                p = elbow + R_turn @ (p - elbow)
+            out[seg] = (p, quats[seg])
+        return out
 
-    def _posture_layout(self, side: str, yaw: float, theta: float
-                        ) -> dict[str, tuple[FloatArray, FloatArray]]:
-        """Per arm segment, its position relative to the base (world axes, m) and its
-        orientation, at heading ``yaw`` with the forearm turned down by ``theta``."""
+    def _posture_turn(self, side: str, yaw: float, theta: float
+                      ) -> tuple[FloatArray, dict[str, FloatArray]]:
+        """The forearm's turn (rotation matrix) at heading ``yaw`` and angle ``theta``, and
+        each arm segment's orientation in that posture."""
         h = self.handles
         c = _arm_frame(h, side, yaw)
         frame = _rest_frame(h, yaw)
         lateral = unit(pin.skew(c.rest_fore) @ np.array([0.0, 0.0, -1.0]))
         R_turn = pin.exp3(theta * lateral)
-        shoulder = frame.offset["torso"] + frame.shoulder[side]
-        elbow = shoulder + h.arms[side].upper_arm_m * c.rest_upper
-        out: dict[str, tuple[FloatArray, FloatArray]] = {}
-        for segment, seg in zip(ARM_SEGMENTS, c.names, strict=True):
-            offset = frame.offset[seg]
-            if segment != "upper_arm":
-                offset = elbow + R_turn @ (offset - elbow)
-                q = quat_of(R_turn @ pin_quat(frame.quat[seg]).matrix())
-            else:
-                q = frame.quat[seg].copy()
-            out[seg] = (offset, q)
-        return out
+        quats = {seg: (frame.quat[seg].copy() if segment == "upper_arm"
+                       else quat_of(R_turn @ pin_quat(frame.quat[seg]).matrix()))
+                 for segment, seg in zip(ARM_SEGMENTS, c.names, strict=True)}
+        return R_turn, quats
 
     def rest_hand_command(
         self,
