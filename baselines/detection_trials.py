@@ -17,6 +17,19 @@ through), so the first event's time and class are those of the closed loop
 by that first event (:func:`first_event_outcome`). What the robot does after it (a stop) is
 not part of the trial.
 
+Observability (ground truth, never a detector input): while recording, every physics
+substep's robot-human contact forces (MuJoCo's contact sensors, :class:`ContactTorques`)
+are mapped to the joint torques they cause, tau_c = J_c^T f (the contact point's Jacobian
+on the robot body touched, at the robot's recorded joint angles), and kept per RSI cycle as
+the peak |tau_c| and the cycle's mean tau_c (:class:`Recording`). :func:`observability`
+turns a strike's into the motor-current change they imply (tau_c over the drive gain k_m)
+against the interface's current noise: a strike whose implied current change stays below
+:data:`OBSERVABLE_SNR` noise standard deviations on every joint, even at its peak
+substep, leaves the currents within their noise for any current-based detector. The
+currents are not the only signal (the encoders and the F/T sensor also see a contact; the
+F/T sensor every one on the tool): the figure says which misses no detector of the
+currents can catch.
+
 Directions (:data:`DIRECTIONS`): "front" is human 0 striking along -x (from the robot's
 front, where the tool is), "side" human 1 along -y (across the arm), "above" human 0 striking
 straight down. Activities: "task" the env's task at its speed (``paper_policy``), "slow" the
@@ -37,6 +50,7 @@ from typing import Any
 import numpy as np
 
 from phri_envs.metrics.detection_scoring import END_EFFECTOR_BODIES
+from phri_envs.robots.kr5 import KR5InterfaceParams
 from phri_envs.shields.body_detector import RSI_SIGNALS
 
 #: What the robot does during a trial.
@@ -65,6 +79,16 @@ POST_CONTACT_S = 0.6
 NO_CONTACT_S = 1.5
 #: Spread of the strike time on a still robot (s): its phase does not matter.
 STOPPED_SPAN_S = 0.6
+#: A strike is observable in the currents when the current change its contact torque
+#: implies reaches this many noise standard deviations on some joint (:func:`observability`).
+#: Three standard deviations: a single reading's excursion that Gaussian noise exceeds on
+#: 0.27 % of the cycles, i.e. on some joint of six about once a second at the 12 ms cycle;
+#: below it no threshold on the currents can separate the strike from the noise without
+#: false alarms every second or so.
+OBSERVABLE_SNR = 3.0
+#: The scoring window after a contact's onset (s), ``metrics.detection_scoring``'s
+#: (:func:`first_event_outcome`): the span whose contact torques count for observability.
+SCORING_WINDOW_S = 0.5
 
 
 def body_group(body: str) -> str:
@@ -163,6 +187,12 @@ class Recording:
             ``robot_body``, ``human``, ``segment``, ``intent``.
         spec: the trial's parameters (``as_dict``) and kind ("strike", "push", "free").
         sim_unstable: the run was cut by an unstable simulation.
+        contact_torque_peak_nm: ground truth, (T, 6) float32: per cycle k (the physics
+            between the readings k and k + 1), the largest |tau_c| per joint over its
+            substeps, tau_c = J_c^T f of every robot-human contact (:class:`ContactTorques`);
+            None when not recorded (older recordings).
+        contact_torque_mean_nm: ground truth, (T, 6) float32: the cycle's mean tau_c (its
+            contact impulse over the cycle), signed; None when not recorded.
     """
 
     signals: dict[str, np.ndarray]
@@ -171,6 +201,8 @@ class Recording:
     contacts: list[dict[str, Any]] = field(default_factory=list)
     spec: dict[str, Any] = field(default_factory=dict)
     sim_unstable: bool = False
+    contact_torque_peak_nm: np.ndarray | None = None
+    contact_torque_mean_nm: np.ndarray | None = None
 
     @property
     def n_cycles(self) -> int:
@@ -180,6 +212,182 @@ class Recording:
     def first_contact(self) -> dict[str, Any] | None:
         """The first contact event, or None."""
         return self.contacts[0] if self.contacts else None
+
+
+def contact_frame_tangent(normal: np.ndarray) -> np.ndarray:
+    """The first tangent of MuJoCo's contact frame for a unit normal, as ``mju_makeFrame``
+    builds it when a collision function leaves it undefined (those of this scene's geom
+    pairs do): world y, else world z, made orthogonal to the normal. The same for the
+    normal and its opposite, so for either geom order of a contact."""
+    n = np.asarray(normal, dtype=float)
+    seed = np.array([0.0, 1.0, 0.0]) if -0.5 < n[1] < 0.5 else np.array([0.0, 0.0, 1.0])
+    t = seed - n.dot(seed) * n
+    return t / np.linalg.norm(t)
+
+
+class ContactTorques:
+    """Joint torques of the robot-human contacts of a step's physics substeps (ground truth).
+
+    Per contact point of ``World.substeps()`` (MuJoCo's contact sensors: the human geom,
+    the robot body, the position, the normal from the human into the robot and the force in
+    the contact frame), the force on the robot in the world frame is
+    ``f = f_n n + s (f_t1 t1 + f_t2 t2)``: ``n`` the normal from the human into the robot,
+    ``t1`` MuJoCo's first tangent (:func:`contact_frame_tangent`), ``t2 = n x t1``, and
+    ``s = -1`` when the robot's geom is the contact's first geom (MuJoCo orders a pair by
+    geom type, then by id: its collision functions take type1 <= type2; the sensor then
+    reverses the frame's normal and second tangent, which turns the friction's sign as seen
+    from the robot), else +1. The joint torques are ``tau_c = J_c^T f``, ``J_c`` the
+    translational Jacobian of that point on that body at the robot's joint angles of that
+    substep (``Substeps.robot_data``). On a body with several collision geoms the point's
+    geom is the one nearest the human geom at the step's end (``mj_geomDistance``).
+    ``tests/test_learned_detector.py`` checks the result against MuJoCo's own constraint
+    forces (``efc_J^T efc_force``) at a step's last substep.
+
+    Args:
+        world: the env's ``World`` (with recorded substeps).
+
+    Attributes:
+        unattributed_points: contact points that no robot body's sensor reported (more than
+            two points on one body in a substep), left out; counted over the instance's life.
+    """
+
+    def __init__(self, world: Any) -> None:
+        import mujoco
+
+        from phri_envs.sim.world import robot_body_ids
+
+        self.world = world
+        model = world.model
+        self._dof = np.asarray(world.dof_adr)
+        robot = set(robot_body_ids(model))
+        self._geoms_of_body: dict[int, list[int]] = {}
+        for g in range(model.ngeom):
+            b = int(model.geom_bodyid[g])
+            if b in robot and (model.geom_contype[g] or model.geom_conaffinity[g]):
+                self._geoms_of_body.setdefault(b, []).append(g)
+        self._type = np.asarray(model.geom_type)
+        self._jacp = np.zeros((3, model.nv))
+        self._fromto = np.zeros(6)
+        self._mujoco = mujoco
+        self.unattributed_points = 0
+
+    def _robot_is_first(self, human_geom: int, robot_body: int) -> bool:
+        geoms = self._geoms_of_body[robot_body]
+        g = geoms[0]
+        if len(geoms) > 1:
+            m, d = self.world.model, self.world.data
+            g = min(geoms, key=lambda r: self._mujoco.mj_geomDistance(
+                m, d, human_geom, r, 0.5, self._fromto))
+        t_r, t_h = int(self._type[g]), int(self._type[human_geom])
+        return t_r < t_h or (t_r == t_h and g < human_geom)
+
+    def step(self) -> np.ndarray | None:
+        """tau_c (N m) per substep of the last step, (substeps, joints), or None when no
+        substep had a robot-human contact."""
+        sub = self.world.substeps()
+        if not np.any(sub.robot_contacts() > 0):
+            return None
+        points = sub.contact_points()
+        out = np.zeros((sub.n, len(self._dof)))
+        for i in range(len(points.substep)):
+            body = int(points.robot_body[i])
+            if body < 0:
+                self.unattributed_points += 1
+                continue
+            n = -points.normal_robot_to_human[i]
+            n = n / np.linalg.norm(n)
+            t1 = contact_frame_tangent(n)
+            t2 = np.cross(n, t1)
+            f_n, f_t1, f_t2 = points.force_contact_frame_n[i]
+            sign = -1.0 if self._robot_is_first(int(points.human_geom[i]), body) else 1.0
+            force = f_n * n + sign * (f_t1 * t1 + f_t2 * t2)
+            k = int(points.substep[i])
+            out[k] += self.point_torque_nm(sub.robot_data(k), body, points.pos_m[i], force)
+        return out
+
+    def point_torque_nm(self, data: Any, body: int, pos_m: np.ndarray, force_n: np.ndarray
+                        ) -> np.ndarray:
+        """J^T f: the robot's joint torques (N m) of a force ``force_n`` (world, N) on robot
+        body ``body`` at the world point ``pos_m``, at the kinematics of ``data``."""
+        self._mujoco.mj_jac(self.world.model, data, self._jacp, None,
+                            np.asarray(pos_m, dtype=float), int(body))
+        return self._jacp[:, self._dof].T @ np.asarray(force_n, dtype=float)
+
+
+@dataclass(frozen=True)
+class CurrentObservability:
+    """What the KR5's motor currents can show of a contact torque (:func:`observability`).
+
+    Attributes:
+        drive_gain_nm_per_a: k_m per joint (N m/A), the interface's
+            (``KR5InterfaceParams.drive_gain_nm_per_a``: the KR5's
+            ``RobotSpec.drive_gain_nm_per_a``, estimates documented there).
+        current_noise_std_a: white noise per current reading (A), the interface's
+            (``KR5InterfaceParams.current_noise_std_a``, an estimate documented there).
+        current_quantum_a: the readings' resolution (A), the interface's; its rounding adds
+            quantum / sqrt(12) of noise.
+        snr_observable: the threshold of :data:`OBSERVABLE_SNR`.
+        window_s: the span after the first contact's onset whose torques count (s).
+    """
+
+    drive_gain_nm_per_a: tuple[float, ...]
+    current_noise_std_a: tuple[float, ...]
+    current_quantum_a: float
+    snr_observable: float = OBSERVABLE_SNR
+    window_s: float = SCORING_WINDOW_S
+
+    @classmethod
+    def of_interface(cls, params: KR5InterfaceParams | None = None) -> CurrentObservability:
+        """The figures of an RSI interface (default: ``KR5Collab-v1``'s)."""
+        p = params if params is not None else KR5InterfaceParams()
+        return cls(tuple(p.drive_gain_nm_per_a), tuple(p.current_noise_std_a),
+                   float(p.current_quantum_a))
+
+    @property
+    def noise_a(self) -> np.ndarray:
+        """The standard deviation of a current reading per joint (A): the white noise and
+        the rounding, sqrt(std^2 + quantum^2 / 12)."""
+        std = np.asarray(self.current_noise_std_a, dtype=float)
+        return np.sqrt(std ** 2 + self.current_quantum_a ** 2 / 12.0)
+
+
+def observability(recording: Recording, params: CurrentObservability | None = None
+                  ) -> dict[str, Any]:
+    """How visible a run's first contact is in the motor currents (module docstring).
+
+    Over the cycles from the one holding the first contact's onset to ``params.window_s``
+    after it (every contact of those cycles, on any robot part), per joint: the peak
+    contact torque (``peak_torque_nm``, the largest |tau_c| of any substep) and the largest
+    cycle-mean one (``cycle_torque_nm``), each over the drive gain (the current change it
+    implies, A) and over the current noise (``snr_peak``, ``snr_cycle``: their largest
+    over the joints). ``observable``: ``snr_peak`` reaches ``params.snr_observable``
+    (``joint``, 1-based, is the joint of the largest); a strike that is not observable
+    leaves every current within that many noise standard deviations even at its peak.
+    Without a contact, or a recording without contact torques, ``observable`` is None.
+    """
+    p = params if params is not None else CurrentObservability.of_interface()
+    first = recording.first_contact()
+    none = {"observable": None, "snr_peak": math.nan, "snr_cycle": math.nan, "joint": 0,
+            "peak_torque_nm": [], "cycle_torque_nm": []}
+    if first is None or recording.contact_torque_peak_nm is None:
+        return none
+    assert recording.contact_torque_mean_nm is not None
+    dt = recording.dt_s
+    # The cycle holding the onset: an onset is the end of the first substep in contact
+    # (``metrics.contacts``), so cycle k holds the onsets in (k dt, (k + 1) dt].
+    k0 = max(0, math.ceil(first["onset_s"] / dt - 1e-9) - 1)
+    k1 = min(recording.n_cycles, math.ceil((first["onset_s"] + p.window_s) / dt) + 1)
+    if k1 <= k0:
+        return none
+    peak = np.abs(recording.contact_torque_peak_nm[k0:k1]).max(axis=0).astype(float)
+    cycle = np.abs(recording.contact_torque_mean_nm[k0:k1]).max(axis=0).astype(float)
+    scale = np.asarray(p.drive_gain_nm_per_a, dtype=float) * p.noise_a
+    snr_peak, snr_cycle = peak / scale, cycle / scale
+    return {"observable": bool(snr_peak.max() >= p.snr_observable),
+            "snr_peak": float(snr_peak.max()), "snr_cycle": float(snr_cycle.max()),
+            "joint": int(np.argmax(snr_peak)) + 1,
+            "peak_torque_nm": [round(float(x), 4) for x in peak],
+            "cycle_torque_nm": [round(float(x), 4) for x in cycle]}
 
 
 def _direction(trial: StrikeTrial, rng: np.random.Generator) -> tuple[float, float, float]:
@@ -237,8 +445,11 @@ def _strike_time_s(activity: str, rng: np.random.Generator) -> float:
 
 
 def _record(env: Any, policy: Any, seed: int, t_stop_s: float,
-            stop_after_contact_s: float | None) -> tuple[dict[str, list], list, list, bool]:
+            stop_after_contact_s: float | None
+            ) -> tuple[dict[str, list], list, list, bool, np.ndarray]:
     obs, _ = env.reset(seed=seed)
+    probe = ContactTorques(env.unwrapped.world)
+    torques: list[tuple[int, np.ndarray]] = []
     if hasattr(policy, "reset"):
         policy.reset()
     rows: dict[str, list] = {key: [] for key in RSI_SIGNALS}
@@ -254,6 +465,9 @@ def _record(env: Any, policy: Any, seed: int, t_stop_s: float,
             rows[key].append(np.asarray(obs[key], dtype=np.float32))
         actions.append(np.asarray(action, dtype=np.float32))
         obs, _, terminated, truncated, info = env.step(action)
+        tau = probe.step()
+        if tau is not None:
+            torques.append((k, tau))
         k += 1
         for event in info.get("contact_events_started", ()):
             contacts.append({"onset_s": float(event["onset_s"]),
@@ -267,15 +481,21 @@ def _record(env: Any, policy: Any, seed: int, t_stop_s: float,
             break
         if terminated or truncated:
             break
-    return rows, actions, contacts, unstable
+    # Per cycle: the peak |tau_c| over its substeps and the mean tau_c (Recording).
+    peak_mean = np.zeros((2, k, 6), dtype=np.float32)
+    for cycle, tau in torques:
+        peak_mean[0, cycle] = np.abs(tau).max(axis=0)
+        peak_mean[1, cycle] = tau.mean(axis=0)
+    return rows, actions, contacts, unstable, peak_mean
 
 
 def _recording(rows: dict[str, list], actions: list, contacts: list, unstable: bool,
-               dt_s: float, spec: dict[str, Any]) -> Recording:
+               peak_mean: np.ndarray, dt_s: float, spec: dict[str, Any]) -> Recording:
     return Recording(
         signals={key: np.asarray(v, dtype=np.float32).reshape(-1, 6) for key, v in rows.items()},
         actions=np.asarray(actions, dtype=np.float32).reshape(-1, 6), dt_s=dt_s,
-        contacts=contacts, spec=spec, sim_unstable=unstable)
+        contacts=contacts, spec=spec, sim_unstable=unstable,
+        contact_torque_peak_nm=peak_mean[0], contact_torque_mean_nm=peak_mean[1])
 
 
 def strike_setup(trial: StrikeTrial) -> tuple[Any, Any, dict[str, Any]]:
@@ -311,12 +531,12 @@ def run_strike(trial: StrikeTrial, post_contact_s: float = POST_CONTACT_S) -> Re
     env = gym.make("phri_envs/KR5Collab-v1", scenario=scenario)
     policy = make(env)
     post = max(post_contact_s, trial.hold_s + 0.6)
-    rows, actions, contacts, unstable = _record(
+    rows, actions, contacts, unstable, torques = _record(
         env, policy, trial.seed, drawn["nominal_contact_s"] + NO_CONTACT_S + trial.hold_s, post)
     spec = {"kind": "strike", **trial.as_dict(), **drawn}
     dt = env.unwrapped.dt
     env.close()
-    return _recording(rows, actions, contacts, unstable, dt, spec)
+    return _recording(rows, actions, contacts, unstable, torques, dt, spec)
 
 
 def run_push(trial: PushTrial) -> Recording:
@@ -337,12 +557,12 @@ def run_push(trial: PushTrial) -> Recording:
     scenario = Scenario(events=[push], duration_s=push.nominal_end_s, name="push", robot="kr5")
     env = gym.make("phri_envs/KR5Collab-v1", scenario=scenario)
     policy = make_policy(env, trial.activity, rng)
-    rows, actions, contacts, unstable = _record(env, policy, trial.seed,
-                                                push.nominal_end_s, None)
+    rows, actions, contacts, unstable, torques = _record(env, policy, trial.seed,
+                                                         push.nominal_end_s, None)
     spec = {"kind": "push", **trial.as_dict()}
     dt = env.unwrapped.dt
     env.close()
-    return _recording(rows, actions, contacts, unstable, dt, spec)
+    return _recording(rows, actions, contacts, unstable, torques, dt, spec)
 
 
 def run_contact_free(run: ContactFreeRun) -> Recording:
@@ -355,10 +575,12 @@ def run_contact_free(run: ContactFreeRun) -> Recording:
     env = gym.make("phri_envs/KR5Collab-v1", scenario=None)
     env.reset(seed=run.seed)  # the home pose, for the random path's first point
     policy = make_policy(env, run.activity, rng)
-    rows, actions, contacts, unstable = _record(env, policy, run.seed, run.duration_s, None)
+    rows, actions, contacts, unstable, torques = _record(env, policy, run.seed,
+                                                         run.duration_s, None)
     dt = env.unwrapped.dt
     env.close()
-    return _recording(rows, actions, contacts, unstable, dt, {"kind": "free", **run.as_dict()})
+    return _recording(rows, actions, contacts, unstable, torques, dt,
+                      {"kind": "free", **run.as_dict()})
 
 
 # -- detectors on a recording ---------------------------------------------------------------

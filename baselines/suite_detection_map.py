@@ -22,7 +22,17 @@ contact's onset), wrong class, missed, or an alarm before the strike. Strikes ar
 the robot body the person *actually* touched first (the ground truth's first contact event,
 ``mini45`` counted with the tool), not by the aim: a strike that lands elsewhere is counted
 where it landed and reported as a miss of its target (``missed_target``); a strike that
-touched nothing is counted apart (``no_contact``).
+touched nothing is counted apart (``no_contact``), as is one the person cannot make from
+any stance at that moment (``infeasible``: the humans' planner refuses it, e.g. link 2
+from above, where the hand would meet link 3 first).
+
+Observability (``detection_trials.observability``, from the ground truth, never a detector
+input): per strike the joint torques its contacts caused (J_c^T f, substep by substep)
+over the drive gains, against the current noise of the interface. A strike whose implied
+current change stays below ``detection_trials.OBSERVABLE_SNR`` noise standard deviations on
+every joint even at its peak is *not observable* in the currents: no detector of the
+currents can catch it without false alarms. Recall is reported over all strikes and over
+the observable ones (tables, targets, the heatmaps' second row).
 
 False alarms: contact-free runs of the robot on random paths at the task's speed bounds
 (``phri_envs.control.task_pace``), every detection a false positive, per hour (replayed on
@@ -65,12 +75,15 @@ import numpy as np
 
 from baselines.detection_trials import (
     MAP_BODIES,
+    OBSERVABLE_SNR,
     VARIANTS,
     ContactFreeRun,
+    CurrentObservability,
     StrikeTrial,
     body_group,
     false_alarms,
     first_event_outcome,
+    observability,
     run_contact_free,
     run_strike,
     variant_detections,
@@ -122,16 +135,41 @@ def _variants() -> tuple[str, ...]:
     return VARIANTS if _learned() is not None else ("supervisor",)
 
 
+#: Outcomes of strikes that did not touch the robot: left out of every recall.
+NOT_STRUCK = ("no_contact", "infeasible")
+
+
+def _struck(row: dict[str, Any]) -> bool:
+    return row["outcome"] not in NOT_STRUCK
+
+
 def strike_rows(trial: StrikeTrial) -> list[dict[str, Any]]:
-    """One strike, every detector: a row each (module docstring)."""
-    rec = run_strike(trial)
+    """One strike, every detector: a row each (module docstring). A strike the humans'
+    planner refuses gives rows with outcome ``infeasible`` and its reason."""
+    from phri_envs.humans.feasibility import InfeasibleError
+
+    try:
+        rec = run_strike(trial)
+    except InfeasibleError as error:
+        return [{**trial.as_dict(), "landed_on": "none", "missed_target": False,
+                 "contact_segment": "none", "onset_s": math.nan, "sim_unstable": False,
+                 "observable": None, "current_snr_peak": math.nan,
+                 "current_snr_cycle": math.nan, "observable_joint": 0,
+                 "peak_torque_nm": [], "detector": v, "outcome": "infeasible",
+                 "expected_class": None, "delay_s": math.nan, "first_event": "none",
+                 "false_alarms": 0, "reason": str(error).split(";")[0]}
+                for v in _variants()]
     first = rec.first_contact()
     landed = body_group(first["robot_body"]) if first else "none"
+    seen = observability(rec)
     base = {**trial.as_dict(), "landed_on": landed,
             "missed_target": first is not None and landed != body_group(trial.target),
             "contact_segment": first["segment"] if first else "none",
             "onset_s": first["onset_s"] if first else math.nan,
-            "sim_unstable": rec.sim_unstable}
+            "sim_unstable": rec.sim_unstable,
+            "observable": seen["observable"], "current_snr_peak": seen["snr_peak"],
+            "current_snr_cycle": seen["snr_cycle"], "observable_joint": seen["joint"],
+            "peak_torque_nm": seen["peak_torque_nm"]}
     detections = variant_detections(rec, _learned(), _variants())
     return [{**base, "detector": v, **first_event_outcome(rec, detections[v]),
              "false_alarms": false_alarms(rec, detections[v])} for v in detections]
@@ -192,17 +230,22 @@ def targets(totals: dict[str, Any], rows: Sequence[dict[str, Any]],
     verdict "met", "MISSED" or "not settled" (a false-alarm rate from less than an hour
     with at most one alarm; a map without a cell or the paper run)."""
     t = totals[variant]
-    cells = []
-    for part in MAP_BODIES:
-        if part == "tool":
-            continue
-        for d in sorted({r["direction"] for r in rows}):
-            sel = [r for r in rows if r["detector"] == variant and r["landed_on"] == part
-                   and r["direction"] == d and r["speed_m_s"] >= TARGET_SPEED_M_S
-                   and r["outcome"] != "no_contact"]
-            if sel:
-                cells.append((_cell_stats(sel)["recall"], f"{part} from the {d}"))
-    worst = min(cells) if cells else (math.nan, "none")
+
+    def lowest(only_observable: bool) -> tuple[tuple[float, str], int]:
+        cells = []
+        for part in MAP_BODIES:
+            if part == "tool":
+                continue
+            for d in sorted({r["direction"] for r in rows}):
+                sel = [r for r in rows if r["detector"] == variant and r["landed_on"] == part
+                       and r["direction"] == d and r["speed_m_s"] >= TARGET_SPEED_M_S
+                       and _struck(r) and (not only_observable or r.get("observable"))]
+                if sel:
+                    cells.append((_cell_stats(sel)["recall"], f"{part} from the {d}"))
+        return (min(cells) if cells else (math.nan, "none")), len(cells)
+
+    worst, n_cells = lowest(False)
+    worst_seen, n_seen = lowest(True)
     mine = [p for p in paper if p["detector"] == variant]
     tp = sum(p["true_positives"] for p in mine)
     fp = sum(p["false_positives"] for p in mine)
@@ -213,8 +256,11 @@ def targets(totals: dict[str, Any], rows: Sequence[dict[str, Any]],
     hours, alarms = t["contact_free_hours"], t["false_alarms"]
     return [
         (f"recall >= {TARGET_RECALL} on every link x direction cell, >= {TARGET_SPEED_M_S} "
-         "m/s", f"lowest {_fmt(worst[0])} ({worst[1]}; {len(cells)} cells)",
-         verdict(bool(cells), bool(worst[0] >= TARGET_RECALL))),
+         "m/s", f"lowest {_fmt(worst[0])} ({worst[1]}; {n_cells} cells)",
+         verdict(bool(n_cells), bool(worst[0] >= TARGET_RECALL))),
+        (f"the same over the strikes observable in the currents (>= {OBSERVABLE_SNR:g} noise "
+         "std)", f"lowest {_fmt(worst_seen[0])} ({worst_seen[1]}; {n_seen} cells)",
+         verdict(bool(n_seen), bool(worst_seen[0] >= TARGET_RECALL))),
         (f"median delay <= {TARGET_DELAY_MEDIAN_S * 1e3:.0f} ms",
          f"{_fmt(t['all']['delay_median_s'], 1e3, 0)} ms",
          verdict(bool(np.isfinite(t["all"]["delay_median_s"])),
@@ -320,25 +366,32 @@ def aggregate(rows: Sequence[dict[str, Any]], free: Sequence[dict[str, Any]]
     """Per detector: overall figures, and per landed part x speed / direction / activity."""
     out: dict[str, Any] = {}
     for variant in dict.fromkeys(r["detector"] for r in rows):
-        mine = [r for r in rows if r["detector"] == variant and r["outcome"] != "no_contact"]
+        mine = [r for r in rows if r["detector"] == variant and _struck(r)]
         fast = [r for r in mine if r["speed_m_s"] >= TARGET_SPEED_M_S]
         body = [r for r in fast if r["landed_on"] != "tool"]
+        seen = [r for r in body if r.get("observable")]
         hours = sum(r["duration_s"] for r in free if r["detector"] == variant) / 3600.0
         alarms = sum(r["false_alarms"] for r in free if r["detector"] == variant)
         entry = {
             "all": _cell_stats(mine), "fast": _cell_stats(fast), "fast_body": _cell_stats(body),
+            "fast_body_observable": _cell_stats(seen),
+            "observable_share": {"body_fast": len(seen) / len(body) if body else math.nan,
+                                 "all": (sum(bool(r.get("observable")) for r in mine) / len(mine)
+                                         if mine else math.nan)},
             "contact_free_hours": hours, "false_alarms": alarms,
             "false_alarms_per_hour": alarms / hours if hours else math.nan,
-            "by": {},
+            "by": {}, "by_observable": {},
         }
         for axis in ("speed_m_s", "direction", "activity"):
-            cells: dict[str, dict[str, Any]] = {}
-            for part in MAP_BODIES:
-                for value in sorted({r[axis] for r in mine}, key=str):
-                    sel = [r for r in mine if r["landed_on"] == part and r[axis] == value]
-                    if sel:
-                        cells[f"{part}|{value}"] = _cell_stats(sel)
-            entry["by"][axis] = cells
+            for key, pool in (("by", mine), ("by_observable",
+                                             [r for r in mine if r.get("observable")])):
+                cells: dict[str, dict[str, Any]] = {}
+                for part in MAP_BODIES:
+                    for value in sorted({r[axis] for r in mine}, key=str):
+                        sel = [r for r in pool if r["landed_on"] == part and r[axis] == value]
+                        if sel:
+                            cells[f"{part}|{value}"] = _cell_stats(sel)
+                entry[key][axis] = cells
         out[variant] = entry
     return out
 
@@ -351,10 +404,11 @@ def heatmap(totals: dict[str, Any], variant: str, out_dir: Path) -> Path:
     import matplotlib.pyplot as plt
 
     axes_names = ("speed_m_s", "direction", "activity")
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4.2), width_ratios=[6, 3, 3])
-    for ax, axis in zip(axes, axes_names, strict=True):
-        cells = totals[variant]["by"][axis]
-        values = sorted({k.split("|", 1)[1] for k in cells},
+    fig, axes = plt.subplots(2, 3, figsize=(13, 8.4), width_ratios=[6, 3, 3])
+    for ax, (key, axis) in zip(axes.ravel(), [(k, a) for k in ("by", "by_observable")
+                                               for a in axes_names], strict=True):
+        cells = totals[variant][key][axis]
+        values = sorted({k.split("|", 1)[1] for k in totals[variant]["by"][axis]},
                         key=lambda v: float(v) if axis == "speed_m_s" else v)
         grid_ = np.full((len(MAP_BODIES), len(values)), np.nan)
         for i, part in enumerate(MAP_BODIES):
@@ -370,9 +424,12 @@ def heatmap(totals: dict[str, Any], variant: str, out_dir: Path) -> Path:
         ax.set_yticks(range(len(MAP_BODIES)), MAP_BODIES, fontsize=8)
         ax.set_xlabel({"speed_m_s": "strike speed (m/s)", "direction": "direction",
                        "activity": "robot"}[axis])
-    axes[0].set_ylabel("body struck first (ground truth)")
+    axes[0, 0].set_ylabel("body struck first (ground truth)\nall strikes")
+    axes[1, 0].set_ylabel("body struck first (ground truth)\nobservable in the currents "
+                          f"(>= {OBSERVABLE_SNR:g} noise std)")
     fig.colorbar(im, ax=axes, fraction=0.02, label="recall (detected / strikes)")
-    fig.suptitle(f"KR5 detection map: {variant} (right class within the scoring window)")
+    fig.suptitle(f"KR5 detection map: {variant} (right class within the scoring window); "
+                 "bottom: strikes observable in the currents only")
     path = out_dir / f"recall_{variant}.png"
     fig.savefig(path, dpi=100, bbox_inches="tight")
     plt.close(fig)
@@ -394,7 +451,8 @@ def summary(rows: Sequence[dict[str, Any]], free: Sequence[dict[str, Any]],
         grid_name = (f"speeds {list(grid_.speeds_m_s)} m/s, {list(grid_.directions)}, "
                      f"{list(grid_.activities)}, {len(grid_.seeds)} seed(s) per cell")
     strikes = [r for r in rows if r["detector"] == variants[0]]
-    landed = [r for r in strikes if r["outcome"] != "no_contact"]
+    landed = [r for r in strikes if _struck(r)]
+    refused = sum(r["outcome"] == "infeasible" for r in strikes)
     md = [
         "## detection_map: where the KR5's collision detectors fail", "",
         f"{len(strikes)} single strikes ({grid_name} grid; "
@@ -403,19 +461,23 @@ def summary(rows: Sequence[dict[str, Any]], free: Sequence[dict[str, Any]],
         "right class within 50 ms before to 0.5 s after the contact). Binned by the body "
         f"touched first: {len(landed)} landed, "
         f"{sum(r['missed_target'] for r in landed)} of them elsewhere than aimed, "
-        f"{len(strikes) - len(landed)} touched nothing. False alarms over "
+        f"{len(strikes) - len(landed) - refused} touched nothing, {refused} refused by the "
+        "humans' planner (infeasible). False alarms over "
         f"{totals[variants[0]]['contact_free_hours'] * 60:.0f} min of contact-free random "
         "tasks.", "",
-        "| detector | strikes | recall | recall >= 0.5 m/s | body, >= 0.5 m/s | wrong class "
-        "| alarm before | delay median (ms) | p90 (ms) | false alarms / h |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| detector | strikes | recall | recall >= 0.5 m/s | body, >= 0.5 m/s | body, >= 0.5 "
+        "m/s, observable | wrong class | alarm before | delay median (ms) | p90 (ms) | false "
+        "alarms / h |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for v in variants:
         t = totals[v]
+        o = t["fast_body_observable"]
         md.append(
             f"| {v} | {t['all']['n']} | {_fmt(t['all']['recall'])} | "
             f"{_fmt(t['fast']['recall'])} | {_fmt(t['fast_body']['recall'])} "
-            f"({t['fast_body']['detected']}/{t['fast_body']['n']}) | {t['all']['wrong_class']} "
+            f"({t['fast_body']['detected']}/{t['fast_body']['n']}) | {_fmt(o['recall'])} "
+            f"({o['detected']}/{o['n']}) | {t['all']['wrong_class']} "
             f"| {t['all']['early_alarm']} | {_fmt(t['all']['delay_median_s'], 1e3, 0)} | "
             f"{_fmt(t['all']['delay_p90_s'], 1e3, 0)} | {_fmt(t['false_alarms_per_hour'])} "
             f"({t['false_alarms']} in {t['contact_free_hours']:.2f} h) |")
@@ -436,6 +498,7 @@ def summary(rows: Sequence[dict[str, Any]], free: Sequence[dict[str, Any]],
                 parts.append("-" if not sel else f"{s['detected']}/{s['n']}")
             cells.append(" / ".join(parts))
         md.append(f"| {part} | " + " | ".join(cells) + " |")
+    md += _observability_section(rows, strikes, variants)
     md += ["", "Where the strikes landed (by target aimed at): "]
     for target in MAP_BODIES:
         mine = [r for r in strikes if r["target"] == target]
@@ -468,6 +531,76 @@ def summary(rows: Sequence[dict[str, Any]], free: Sequence[dict[str, Any]],
         md += ["", "The learned detector was not run: torch (the `rl` extra) is missing."]
     md += [""] + [f"![{p.stem}]({options.out_dir.name}/{p.name})" for p in figures]
     return "\n".join(md)
+
+
+def _observability_section(rows: Sequence[dict[str, Any]], strikes: Sequence[dict[str, Any]],
+                           variants: Sequence[str]) -> list[str]:
+    """The summary's lines on the strikes the currents can show (module docstring)."""
+    p = CurrentObservability.of_interface()
+    floor = ", ".join(f"{k * n * p.snr_observable:.2f}" for k, n in
+                      zip(p.drive_gain_nm_per_a, p.noise_a, strict=True))
+    body = [r for r in strikes if _struck(r) and r["landed_on"] != "tool"
+            and r["speed_m_s"] >= TARGET_SPEED_M_S]
+    md = ["", "Observability in the currents (ground truth): a strike is observable when the "
+          "joint torque its contacts caused (J_c^T f, at any physics substep within the "
+          "scoring window), over the drive gain, reaches "
+          f"{p.snr_observable:g} standard deviations of the current noise on some joint "
+          f"(noise per joint {', '.join(f'{1e3 * n:.1f}' for n in p.noise_a)} mA: the "
+          "interface's white noise and rounding; drive gains "
+          f"{', '.join(f'{k:g}' for k in p.drive_gain_nm_per_a)} N m/A; so a contact torque "
+          f"of at least {floor} N m on joints 1-6). Below it on every joint no detector of "
+          f"the currents can see the strike. Body strikes >= {TARGET_SPEED_M_S} m/s: "
+          f"{sum(bool(r['observable']) for r in body)} of {len(body)} observable; "
+          f"{sum(r.get('current_snr_cycle', math.nan) >= p.snr_observable for r in body)} "
+          "of them also with "
+          "the torque averaged over an RSI cycle (the contact's impulse per cycle: what a "
+          "12 ms reading of a servo's response can reflect at best; a stricter reading).", "",
+          "Observable body strikes >= 0.5 m/s by body struck first and direction (observable "
+          "/ strikes), and recall over the observable ones (" + ", ".join(variants) + "):",
+          "", "| body | " + " | ".join(sorted({r["direction"] for r in strikes})) + " |",
+          "|---|" + "---|" * len({r["direction"] for r in strikes})]
+    for part in MAP_BODIES:
+        if part == "tool":
+            continue
+        cells = []
+        for d in sorted({r["direction"] for r in strikes}):
+            mine = [r for r in body if r["landed_on"] == part and r["direction"] == d]
+            seen = [r for r in mine if r.get("observable")]
+            if not mine:
+                cells.append("-")
+                continue
+            recalls = []
+            for v in variants:
+                sel = [r for r in rows if r["detector"] == v and r["landed_on"] == part
+                       and r["direction"] == d and r["speed_m_s"] >= TARGET_SPEED_M_S
+                       and _struck(r) and r.get("observable")]
+                recalls.append(f"{_cell_stats(sel)['detected']}" if sel else "-")
+            cells.append(f"{len(seen)}/{len(mine)}: " + " / ".join(recalls))
+        md.append(f"| {part} | " + " | ".join(cells) + " |")
+    md += ["", "Misses (no right detection in the window) of body strikes >= "
+           f"{TARGET_SPEED_M_S} m/s, and how many of them were not observable:", ""]
+    for v in variants:
+        missed = [r for r in rows if r["detector"] == v and _struck(r)
+                  and r["landed_on"] != "tool" and r["speed_m_s"] >= TARGET_SPEED_M_S
+                  and r["outcome"] != "detected"]
+        hidden = sum(r.get("observable") is False for r in missed)
+        weak = sum(r.get("current_snr_cycle", math.nan) < p.snr_observable for r in missed)
+        md.append(f"- {v}: {len(missed)} missed, {hidden} of them not observable, {weak} "
+                  "below the threshold with the cycle-averaged torque")
+    infeasible = [r for r in strikes if r["outcome"] == "infeasible"]
+    if infeasible:
+        md += ["", f"{len(infeasible)} strikes were refused by the humans' planner "
+               "(infeasible at that moment; not in any recall): "
+               + ", ".join(f"{k} {n}" for k, n in sorted(_count(
+                   f"{r['target']} from the {r['direction']}" for r in infeasible).items()))]
+    return md
+
+
+def _count(keys: Any) -> dict[str, int]:
+    out: dict[str, int] = {}
+    for k in keys:
+        out[k] = out.get(k, 0) + 1
+    return out
 
 
 def run(options: SuiteOptions, grid_: MapGrid | None = None) -> SuiteResult:

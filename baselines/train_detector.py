@@ -199,9 +199,15 @@ def save_recordings(path: Path, recordings: Sequence[Recording]) -> None:
     actions = np.concatenate([r.actions for r in recordings])
     index = [{"n": r.n_cycles, "dt_s": r.dt_s, "contacts": r.contacts, "spec": r.spec,
               "sim_unstable": r.sim_unstable} for r in recordings]
+    # The ground truth's contact torques (detection_trials.Recording), when every recording
+    # has them: never a detector input, kept for the observability figures.
+    truth = {}
+    for name in ("contact_torque_peak_nm", "contact_torque_mean_nm"):
+        if recordings and all(getattr(r, name) is not None for r in recordings):
+            truth[f"truth_{name}"] = np.concatenate([getattr(r, name) for r in recordings])
     path.parent.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(path, actions=actions, index=np.array(json.dumps(index)),
-                        **{f"signal_{k}": v for k, v in signals.items()})
+                        **{f"signal_{k}": v for k, v in signals.items()}, **truth)
 
 
 def load_recordings(path: Path) -> list[Recording]:
@@ -210,12 +216,16 @@ def load_recordings(path: Path) -> list[Recording]:
         index = json.loads(str(f["index"]))
         actions = f["actions"]
         signals = {k: f[f"signal_{k}"] for k in RSI_SIGNALS}
+        truth = {name: f[f"truth_{name}"] if f"truth_{name}" in f.files else None
+                 for name in ("contact_torque_peak_nm", "contact_torque_mean_nm")}
     out, start = [], 0
     for entry in index:
         end = start + entry["n"]
         out.append(Recording({k: v[start:end] for k, v in signals.items()},
                              actions[start:end], entry["dt_s"], entry["contacts"],
-                             entry["spec"], entry["sim_unstable"]))
+                             entry["spec"], entry["sim_unstable"],
+                             **{k: None if v is None else v[start:end]
+                                for k, v in truth.items()}))
         start = end
     return out
 

@@ -63,11 +63,13 @@ def test_the_grids() -> None:
 
 
 def rows_for(target: str, landed: str, outcome: str, detector: str = "supervisor",
-             speed: float = 1.0) -> dict[str, object]:
+             speed: float = 1.0, observable: bool | None = True) -> dict[str, object]:
+    snr = math.nan if observable is None else 10.0 if observable else 1.0
     return {"target": target, "direction": "side", "speed_m_s": speed, "activity": "task",
             "seed": 1, "landed_on": landed, "missed_target": landed != target,
             "detector": detector, "outcome": outcome,
-            "delay_s": 0.012 if outcome == "detected" else math.nan, "false_alarms": 0}
+            "delay_s": 0.012 if outcome == "detected" else math.nan, "false_alarms": 0,
+            "observable": observable, "current_snr_peak": snr, "current_snr_cycle": snr}
 
 
 def test_strikes_are_binned_where_they_landed_and_misses_are_reported(tmp_path: Path) -> None:
@@ -89,6 +91,31 @@ def test_strikes_are_binned_where_they_landed_and_misses_are_reported(tmp_path: 
     md = sm.summary(rows, free, sm.aggregate(rows, free), [figure], options)
     assert "- link1: link1 1, link4 1" in md and "- link2: none 1" in md
     assert "| link4 | 2/2 |" in md and "| link1 | 0/1 |" in md
+
+
+def test_recall_over_observable_strikes_leaves_out_what_the_currents_cannot_show(
+        tmp_path: Path) -> None:
+    rows = [rows_for("link1", "link1", "missed", observable=False),
+            rows_for("link1", "link1", "missed", observable=False),
+            rows_for("link1", "link1", "detected"), rows_for("link4", "link4", "detected"),
+            rows_for("link4", "link4", "missed"),
+            rows_for("link6", "none", "infeasible", observable=None)]
+    free = [{"detector": "supervisor", "duration_s": 3600.0, "false_alarms": 0}]
+    totals = sm.aggregate(rows, free)
+    t = totals["supervisor"]
+    assert t["fast_body"]["n"] == 5 and t["fast_body"]["recall"] == pytest.approx(2 / 5)
+    assert t["fast_body_observable"]["n"] == 3
+    assert t["fast_body_observable"]["recall"] == pytest.approx(2 / 3)
+    assert t["by_observable"]["direction"]["link1|side"]["recall"] == 1.0
+    assert t["by"]["direction"]["link1|side"]["recall"] == pytest.approx(1 / 3)
+    verdicts = sm.targets(totals, rows, [], "supervisor")
+    assert "lowest 0.33 (link1 from the side" in verdicts[0][1]
+    assert "lowest 0.50 (link4 from the side" in verdicts[1][1]
+    md = sm.summary(rows, free, totals, [], SuiteOptions(True, (0,), 1, tmp_path))
+    assert "| link1 | 1/3: 1 |" in md and "| link4 | 2/2: 1 |" in md
+    assert "- supervisor: 3 missed, 2 of them not observable" in md
+    assert "1 strikes were refused by the humans' planner" in md
+    assert sm.heatmap(totals, "supervisor", tmp_path).stat().st_size > 1000
 
 
 def test_one_real_strike_is_recorded_with_its_ground_truth() -> None:

@@ -213,6 +213,10 @@ class ContactPoints:
         robot_body: the robot body it touches (-1 when no robot-body sensor reported a
             point at that position: more than two points on one body).
         force_n: normal force (N).
+        force_contact_frame_n: the sensor's contact force (N) in its contact frame: the
+            normal force, then the friction along the frame's two tangents (MuJoCo's
+            ``data="force"``; the tangents are not recorded: rebuild them as
+            ``mju_makeFrame`` does from the normal, see ``baselines.detection_trials``).
         pos_m: contact position (world, m).
         normal_robot_to_human: unit normal from the robot into the human (world).
         separation_m_s: ``n . (v_human - v_robot)`` at the point (negative: closing in).
@@ -222,6 +226,7 @@ class ContactPoints:
     human_geom: IntArray
     robot_body: IntArray
     force_n: FloatArray
+    force_contact_frame_n: FloatArray
     pos_m: FloatArray
     normal_robot_to_human: FloatArray
     separation_m_s: FloatArray
@@ -316,6 +321,7 @@ class Substeps:
             human_geom=r.human_geoms[geom_i],
             robot_body=body,
             force_n=values[:, 1].copy(),
+            force_contact_frame_n=values[:, 1:4].copy(),
             pos_m=values[:, 4:7].copy(),
             normal_robot_to_human=-values[:, 7:10],
             separation_m_s=values[:, 10].copy(),
