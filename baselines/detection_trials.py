@@ -86,6 +86,9 @@ STOPPED_SPAN_S = 0.6
 #: below it no threshold on the currents can separate the strike from the noise without
 #: false alarms every second or so.
 OBSERVABLE_SNR = 3.0
+#: Cycles before a strike's onset whose drive torques are its still robot's baseline
+#: (:func:`observability`): 0.24 s.
+BASELINE_CYCLES = 20
 #: The scoring window after a contact's onset (s), ``metrics.detection_scoring``'s
 #: (:func:`first_event_outcome`): the span whose contact torques count for observability.
 SCORING_WINDOW_S = 0.5
@@ -193,6 +196,9 @@ class Recording:
             None when not recorded (older recordings).
         contact_torque_mean_nm: ground truth, (T, 6) float32: the cycle's mean tau_c (its
             contact impulse over the cycle), signed; None when not recorded.
+        actuator_torque_nm: ground truth, (T, 6) float32: the drives' torque at the end of
+            cycle k (``qfrc_actuator``: the reading k + 1's currents times k_m, before noise
+            and rounding); None when not recorded.
     """
 
     signals: dict[str, np.ndarray]
@@ -203,6 +209,7 @@ class Recording:
     sim_unstable: bool = False
     contact_torque_peak_nm: np.ndarray | None = None
     contact_torque_mean_nm: np.ndarray | None = None
+    actuator_torque_nm: np.ndarray | None = None
 
     @property
     def n_cycles(self) -> int:
@@ -364,10 +371,19 @@ def observability(recording: Recording, params: CurrentObservability | None = No
     (``joint``, 1-based, is the joint of the largest); a strike that is not observable
     leaves every current within that many noise standard deviations even at its peak.
     Without a contact, or a recording without contact torques, ``observable`` is None.
+
+    ``snr_peak`` is an upper bound of what the currents show: the drives answer a contact
+    through the servo, so a brief impact moves a 12 ms reading by less. On a still robot
+    (activity "stopped": the drives' torque is constant before the strike) the answer is
+    measured: ``snr_measured`` is the largest change of the drives' noise-free torque
+    (``Recording.actuator_torque_nm``) in the window from its mean over the
+    :data:`BASELINE_CYCLES` cycles before the onset, over k_m and the noise; NaN
+    otherwise (a moving robot's drives change with its motion).
     """
     p = params if params is not None else CurrentObservability.of_interface()
     first = recording.first_contact()
-    none = {"observable": None, "snr_peak": math.nan, "snr_cycle": math.nan, "joint": 0,
+    none = {"observable": None, "snr_peak": math.nan, "snr_cycle": math.nan,
+            "snr_measured": math.nan, "joint": 0,
             "peak_torque_nm": [], "cycle_torque_nm": []}
     if first is None or recording.contact_torque_peak_nm is None:
         return none
@@ -383,8 +399,15 @@ def observability(recording: Recording, params: CurrentObservability | None = No
     cycle = np.abs(recording.contact_torque_mean_nm[k0:k1]).max(axis=0).astype(float)
     scale = np.asarray(p.drive_gain_nm_per_a, dtype=float) * p.noise_a
     snr_peak, snr_cycle = peak / scale, cycle / scale
+    measured = math.nan
+    drives = recording.actuator_torque_nm
+    if (drives is not None and recording.spec.get("activity") == "stopped"
+            and k0 >= BASELINE_CYCLES):
+        base = drives[k0 - BASELINE_CYCLES:k0].astype(float).mean(axis=0)
+        measured = float((np.abs(drives[k0:k1] - base).max(axis=0) / scale).max())
     return {"observable": bool(snr_peak.max() >= p.snr_observable),
             "snr_peak": float(snr_peak.max()), "snr_cycle": float(snr_cycle.max()),
+            "snr_measured": measured,
             "joint": int(np.argmax(snr_peak)) + 1,
             "peak_torque_nm": [round(float(x), 4) for x in peak],
             "cycle_torque_nm": [round(float(x), 4) for x in cycle]}
@@ -447,9 +470,15 @@ def _strike_time_s(activity: str, rng: np.random.Generator) -> float:
 def _record(env: Any, policy: Any, seed: int, t_stop_s: float,
             stop_after_contact_s: float | None
             ) -> tuple[dict[str, list], list, list, bool, np.ndarray]:
+    """Run an episode; returns the signals, commands, contact events, whether the
+    simulation became unstable, and the ground truth per cycle (3, T, 6): the peak |tau_c|,
+    the mean tau_c and the drives' torque (:class:`Recording`)."""
     obs, _ = env.reset(seed=seed)
-    probe = ContactTorques(env.unwrapped.world)
+    world = env.unwrapped.world
+    probe = ContactTorques(world)
     torques: list[tuple[int, np.ndarray]] = []
+    drives: list[np.ndarray] = []
+    dof = np.asarray(world.dof_adr)
     if hasattr(policy, "reset"):
         policy.reset()
     rows: dict[str, list] = {key: [] for key in RSI_SIGNALS}
@@ -468,6 +497,7 @@ def _record(env: Any, policy: Any, seed: int, t_stop_s: float,
         tau = probe.step()
         if tau is not None:
             torques.append((k, tau))
+        drives.append(world.data.qfrc_actuator[dof].astype(np.float32))
         k += 1
         for event in info.get("contact_events_started", ()):
             contacts.append({"onset_s": float(event["onset_s"]),
@@ -482,20 +512,23 @@ def _record(env: Any, policy: Any, seed: int, t_stop_s: float,
         if terminated or truncated:
             break
     # Per cycle: the peak |tau_c| over its substeps and the mean tau_c (Recording).
-    peak_mean = np.zeros((2, k, 6), dtype=np.float32)
+    truth = np.zeros((3, k, 6), dtype=np.float32)
     for cycle, tau in torques:
-        peak_mean[0, cycle] = np.abs(tau).max(axis=0)
-        peak_mean[1, cycle] = tau.mean(axis=0)
-    return rows, actions, contacts, unstable, peak_mean
+        truth[0, cycle] = np.abs(tau).max(axis=0)
+        truth[1, cycle] = tau.mean(axis=0)
+    if drives:
+        truth[2] = np.asarray(drives)
+    return rows, actions, contacts, unstable, truth
 
 
 def _recording(rows: dict[str, list], actions: list, contacts: list, unstable: bool,
-               peak_mean: np.ndarray, dt_s: float, spec: dict[str, Any]) -> Recording:
+               truth: np.ndarray, dt_s: float, spec: dict[str, Any]) -> Recording:
     return Recording(
         signals={key: np.asarray(v, dtype=np.float32).reshape(-1, 6) for key, v in rows.items()},
         actions=np.asarray(actions, dtype=np.float32).reshape(-1, 6), dt_s=dt_s,
         contacts=contacts, spec=spec, sim_unstable=unstable,
-        contact_torque_peak_nm=peak_mean[0], contact_torque_mean_nm=peak_mean[1])
+        contact_torque_peak_nm=truth[0], contact_torque_mean_nm=truth[1],
+        actuator_torque_nm=truth[2])
 
 
 def strike_setup(trial: StrikeTrial) -> tuple[Any, Any, dict[str, Any]]:

@@ -154,7 +154,8 @@ def strike_rows(trial: StrikeTrial) -> list[dict[str, Any]]:
         return [{**trial.as_dict(), "landed_on": "none", "missed_target": False,
                  "contact_segment": "none", "onset_s": math.nan, "sim_unstable": False,
                  "observable": None, "current_snr_peak": math.nan,
-                 "current_snr_cycle": math.nan, "observable_joint": 0,
+                 "current_snr_cycle": math.nan, "current_snr_measured": math.nan,
+                 "observable_joint": 0,
                  "peak_torque_nm": [], "detector": v, "outcome": "infeasible",
                  "expected_class": None, "delay_s": math.nan, "first_event": "none",
                  "false_alarms": 0, "reason": str(error).split(";")[0]}
@@ -168,7 +169,8 @@ def strike_rows(trial: StrikeTrial) -> list[dict[str, Any]]:
             "onset_s": first["onset_s"] if first else math.nan,
             "sim_unstable": rec.sim_unstable,
             "observable": seen["observable"], "current_snr_peak": seen["snr_peak"],
-            "current_snr_cycle": seen["snr_cycle"], "observable_joint": seen["joint"],
+            "current_snr_cycle": seen["snr_cycle"], "current_snr_measured": seen["snr_measured"],
+            "observable_joint": seen["joint"],
             "peak_torque_nm": seen["peak_torque_nm"]}
     detections = variant_detections(rec, _learned(), _variants())
     return [{**base, "detector": v, **first_event_outcome(rec, detections[v]),
@@ -552,9 +554,27 @@ def _observability_section(rows: Sequence[dict[str, Any]], strikes: Sequence[dic
           f"the currents can see the strike. Body strikes >= {TARGET_SPEED_M_S} m/s: "
           f"{sum(bool(r['observable']) for r in body)} of {len(body)} observable; "
           f"{sum(r.get('current_snr_cycle', math.nan) >= p.snr_observable for r in body)} "
-          "of them also with "
-          "the torque averaged over an RSI cycle (the contact's impulse per cycle: what a "
-          "12 ms reading of a servo's response can reflect at best; a stricter reading).", "",
+          "of them also with the torque averaged over an RSI cycle (the contact's impulse "
+          "per cycle, a stricter reading). Both are bounds from above: the drives answer "
+          "through the servo, and a 12 ms reading shows less.", ""]
+    still = [r for r in body if np.isfinite(r.get("current_snr_measured", math.nan))]
+    if still:
+        shown = [r for r in still if r["current_snr_measured"] >= p.snr_observable]
+        ratio = np.median([r["current_snr_measured"] / r["current_snr_peak"] for r in still
+                           if r.get("current_snr_peak", 0) > 0] or [math.nan])
+        caught = []
+        for v in variants:
+            hits = sum(1 for r in rows if r["detector"] == v and _struck(r)
+                       and r["landed_on"] != "tool" and r["speed_m_s"] >= TARGET_SPEED_M_S
+                       and r.get("current_snr_measured", 0.0) >= p.snr_observable
+                       and r["outcome"] == "detected")
+            caught.append(f"{v} {hits}/{len(shown)}")
+        md += ["On a still robot the currents' answer is measured (the drives' noise-free "
+               f"torque against its value before the strike): of {len(still)} body strikes "
+               f">= {TARGET_SPEED_M_S} m/s on the still robot, {len(shown)} move a current "
+               f"by {p.snr_observable:g} noise std or more (median measured / bound "
+               f"{ratio:.2f}); recall over those: " + ", ".join(caught) + ".", ""]
+    md += [
           "Observable body strikes >= 0.5 m/s by body struck first and direction (observable "
           "/ strikes), and recall over the observable ones (" + ", ".join(variants) + "):",
           "", "| body | " + " | ".join(sorted({r["direction"] for r in strikes})) + " |",

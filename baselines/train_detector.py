@@ -202,7 +202,7 @@ def save_recordings(path: Path, recordings: Sequence[Recording]) -> None:
     # The ground truth's contact torques (detection_trials.Recording), when every recording
     # has them: never a detector input, kept for the observability figures.
     truth = {}
-    for name in ("contact_torque_peak_nm", "contact_torque_mean_nm"):
+    for name in ("contact_torque_peak_nm", "contact_torque_mean_nm", "actuator_torque_nm"):
         if recordings and all(getattr(r, name) is not None for r in recordings):
             truth[f"truth_{name}"] = np.concatenate([getattr(r, name) for r in recordings])
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -217,7 +217,8 @@ def load_recordings(path: Path) -> list[Recording]:
         actions = f["actions"]
         signals = {k: f[f"signal_{k}"] for k in RSI_SIGNALS}
         truth = {name: f[f"truth_{name}"] if f"truth_{name}" in f.files else None
-                 for name in ("contact_torque_peak_nm", "contact_torque_mean_nm")}
+                 for name in ("contact_torque_peak_nm", "contact_torque_mean_nm",
+                              "actuator_torque_nm")}
     out, start = [], 0
     for entry in index:
         end = start + entry["n"]

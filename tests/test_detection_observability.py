@@ -151,6 +151,12 @@ def test_observability_scales_the_torque_by_the_drive_gain_and_noise() -> None:
     rec.contact_torque_peak_nm[60, 4] = 4.0 * p.noise_a[4] * p.drive_gain_nm_per_a[4]
     out = dt.observability(rec, p)
     assert out["observable"] is True and out["joint"] == 5
+    # Measured on a still robot only: the drives' change from their value before the onset.
+    assert math.isnan(out["snr_measured"])
+    rec.spec = {"kind": "strike", "activity": "stopped"}
+    rec.actuator_torque_nm = np.full((n, 6), 5.0, np.float32)
+    rec.actuator_torque_nm[45, 1] += 2.5 * p.noise_a[1] * p.drive_gain_nm_per_a[1]
+    assert dt.observability(rec, p)["snr_measured"] == pytest.approx(2.5, rel=1e-4)
     # Without a contact or without torques: unknown.
     assert dt.observability(dt.Recording({}, np.zeros((n, 6)), 0.012))["observable"] is None
     rec.contact_torque_peak_nm = None

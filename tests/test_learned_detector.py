@@ -86,6 +86,16 @@ def test_recordings_round_trip_on_disk(tmp_path: Path) -> None:
         for key in RSI_SIGNALS:
             np.testing.assert_array_equal(a.signals[key], b.signals[key])
         assert a.contacts == b.contacts and a.spec == b.spec
+        assert b.contact_torque_peak_nm is None and b.actuator_torque_nm is None
+    # With the ground truth's torques: kept, recording by recording.
+    rng = np.random.default_rng(1)
+    for r in recs:
+        for name in ("contact_torque_peak_nm", "contact_torque_mean_nm", "actuator_torque_nm"):
+            setattr(r, name, rng.normal(size=(r.n_cycles, 6)).astype(np.float32))
+    td.save_recordings(tmp_path / "y.npz", recs)
+    for a, b in zip(recs, td.load_recordings(tmp_path / "y.npz"), strict=True):
+        for name in ("contact_torque_peak_nm", "contact_torque_mean_nm", "actuator_torque_nm"):
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
 
 
 def test_dataset_windows_start_with_the_first_reading() -> None:
