@@ -180,13 +180,20 @@ def free_specs(split: str, minutes: float) -> list[ContactFreeRun]:
             for i in range(n)]
 
 
-def run_spec(spec: StrikeTrial | PushTrial | ContactFreeRun) -> Recording:
-    """Record one episode (for ``parallel_map``)."""
-    if isinstance(spec, StrikeTrial):
-        return run_strike(spec)
-    if isinstance(spec, PushTrial):
-        return run_push(spec)
-    return run_contact_free(spec)
+def run_spec(spec: StrikeTrial | PushTrial | ContactFreeRun) -> Recording | None:
+    """Record one episode (for ``parallel_map``); None when the humans' planner refuses it
+    (``InfeasibleError``: no stance, aim point or hand turn makes that strike or push at
+    that moment, e.g. link 6 struck from the front)."""
+    from phri_envs.humans.feasibility import InfeasibleError
+
+    try:
+        if isinstance(spec, StrikeTrial):
+            return run_strike(spec)
+        if isinstance(spec, PushTrial):
+            return run_push(spec)
+        return run_contact_free(spec)
+    except InfeasibleError:
+        return None
 
 
 # -- recordings on disk ---------------------------------------------------------------------
@@ -233,18 +240,29 @@ def load_recordings(path: Path) -> list[Recording]:
 
 def generate(name: str, specs: Sequence[Any], data_dir: Path, workers: int) -> list[Recording]:
     """The recordings of ``specs``, from ``data_dir/<name>.npz`` when it holds exactly these
-    specs, else simulated (``parallel_map``) and saved there."""
+    specs, else simulated (``parallel_map``) and saved there. The specs the humans' planner
+    refuses (:func:`run_spec`) are left out, said on stderr and listed in
+    ``data_dir/<name>.refused.json``."""
     from phri_envs.bench.parallel import parallel_map
 
     path = data_dir / f"{name}.npz"
+    refused_path = data_dir / f"{name}.refused.json"
     wanted = [dataclasses.asdict(s) for s in specs]
     if path.is_file():
         cached = load_recordings(path)
-        if [{k: r.spec.get(k) for k in w} for r, w in zip(cached, wanted, strict=False)] == \
-                wanted and len(cached) == len(wanted):
+        refused = json.loads(refused_path.read_text()) if refused_path.is_file() else []
+        kept = [w for w in wanted if w not in refused]
+        if len(cached) == len(kept) and [
+                {k: r.spec.get(k) for k in w} for r, w in zip(cached, kept, strict=True)] == kept:
             return cached
-    recordings = parallel_map(run_spec, list(specs), workers, desc=f"data {name}")
+    results = parallel_map(run_spec, list(specs), workers, desc=f"data {name}")
+    recordings = [r for r in results if r is not None]
+    refused = [w for w, r in zip(wanted, results, strict=True) if r is None]
+    if refused:
+        print(f"data {name}: {len(refused)} of {len(wanted)} trials refused by the humans' "
+              f"planner, left out (listed in {refused_path})", file=sys.stderr)
     save_recordings(path, recordings)
+    refused_path.write_text(json.dumps(refused, indent=1))
     return recordings
 
 

@@ -98,6 +98,31 @@ def test_recordings_round_trip_on_disk(tmp_path: Path) -> None:
             np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
 
 
+def test_a_strike_the_planner_refuses_is_left_out_of_the_data(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # Link 6 struck from the front: no stance, aim point or hand turn makes it (the map's
+    # refusals); run_spec says so with None instead of ending the data generation.
+    refused = dt.StrikeTrial("link6", "front", 1.0, "stopped", seed=0)
+    assert td.run_spec(refused) is None
+    kept = dt.StrikeTrial("link4", "side", 1.0, "stopped", seed=0)
+    ran: list[dt.StrikeTrial] = []
+
+    def fake(spec: dt.StrikeTrial) -> dt.Recording | None:
+        ran.append(spec)
+        if spec.target == "link6":
+            return None
+        rec = synthetic_recording(1.0)
+        rec.spec = {"kind": "strike", **spec.as_dict()}
+        return rec
+
+    monkeypatch.setattr(td, "run_spec", fake)
+    first = td.generate("strikes", [refused, kept], tmp_path, workers=1)
+    assert len(first) == 1 and first[0].spec["target"] == "link4" and len(ran) == 2
+    assert json.loads((tmp_path / "strikes.refused.json").read_text())[0]["target"] == "link6"
+    again = td.generate("strikes", [refused, kept], tmp_path, workers=1)
+    assert len(again) == 1 and len(ran) == 2  # from the cache: nothing simulated again
+
+
 def test_dataset_windows_start_with_the_first_reading() -> None:
     rec = synthetic_recording(1.0)
     data = td.build_dataset([rec, rec], WINDOW)
