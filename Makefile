@@ -25,8 +25,11 @@ PIN    := $(if $(CONSTRAINTS),-c $(CONSTRAINTS))
 BENCH_ARGS ?=
 # OpenBLAS's matrix kernels, fixed for every target: the CPU's own choice (AVX2 or AVX-512
 # kernels) rounds products differently and moves the contact figures of the reference
-# results (phri_envs/bench/provenance.py); Haswell's run on every x86-64 CPU with AVX2.
+# results (phri_envs/bench/provenance.py); Haswell's run on every x86-64 CPU with AVX2
+# (without AVX2 the CPU's own are kept, and the reference check says it cannot compare).
+ifneq ($(shell grep -qw avx2 /proc/cpuinfo 2>/dev/null && echo yes),)
 export OPENBLAS_CORETYPE ?= Haswell
+endif
 # pytest-xdist workers of make test (one per core: the suite is CPU-bound).
 TEST_WORKERS ?= auto
 

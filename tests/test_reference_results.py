@@ -45,6 +45,9 @@ def _skip_reason(suite: str) -> str:
     """Why ``suite``'s reference cannot be reproduced here ("" when it must be): other
     versions or CPU architecture (the fresh run is given the reference's OpenBLAS kernels)."""
     made_by = reference.load(REFERENCE, suite).get("provenance")
+    if not provenance.cpu_runs_blas_coretype(_blas_coretype(suite)):
+        return (f"this CPU cannot run the reference's OpenBLAS kernels "
+                f"({_blas_coretype(suite)}: no AVX2)")
     here = {**provenance.record(commit=""), "blas_coretype": _blas_coretype(suite)}
     return reference.describe_mismatch(reference.version_mismatch(made_by, here))
 
@@ -216,3 +219,11 @@ def test_phri_bench_records_the_versions_and_the_commit(monkeypatch: pytest.Monk
     mujoco_version = provenance.distribution_version("mujoco")
     assert f"- versions: Python {made_by['versions']['python']}, " in summary
     assert f"mujoco {mujoco_version}" in summary
+
+
+def test_the_reference_kernels_run_only_where_the_cpu_has_them() -> None:
+    avx2 = "processor\t: 0\nflags\t\t: fpu sse2 avx avx2 fma\n"
+    older = "processor\t: 0\nflags\t\t: fpu sse2 sse4_2 avx\n"  # Sandy Bridge: no AVX2
+    assert provenance.cpu_runs_blas_coretype("Haswell", avx2)
+    assert not provenance.cpu_runs_blas_coretype("Haswell", older)
+    assert provenance.cpu_runs_blas_coretype("auto", older)

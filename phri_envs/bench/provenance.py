@@ -61,6 +61,22 @@ def versions() -> dict[str, str]:
     return out
 
 
+def cpu_runs_blas_coretype(coretype: str, cpuinfo: str | None = None) -> bool:
+    """Whether this CPU can run OpenBLAS's ``coretype`` kernels: "auto" always; Haswell's
+    (AVX2) where Linux lists the ``avx2`` flag (a forced kernel the CPU lacks would stop the
+    process on an illegal instruction); any other name is not checked (True). ``cpuinfo``:
+    the text of ``/proc/cpuinfo`` (None: read it; unreadable: False)."""
+    if coretype != REFERENCE_BLAS_CORETYPE:
+        return True
+    if cpuinfo is None:
+        try:
+            cpuinfo = Path("/proc/cpuinfo").read_text()
+        except OSError:
+            return False
+    return any(line.startswith("flags") and "avx2" in line.split()
+               for line in cpuinfo.splitlines())
+
+
 def blas_coretype() -> str:
     """The OpenBLAS kernels this process was started with (``OPENBLAS_CORETYPE``), or
     "auto" (the CPU's own choice) when it is unset."""
