@@ -247,7 +247,7 @@ class NearestDistance:
         # The row's bound tightened: its k-th distance when k were found under the bound,
         # and past the nearest only nearby_m counts.
         found = dist_1 < cap_1
-        kth = np.zeros(n_rows)
+        kth = np.full(n_rows, -math.inf)
         np.maximum.at(kth, row_1[found], dist_1[found])
         kth[np.bincount(row_1[found], minlength=n_rows) < per_robot_geom] = math.inf
         nearest = np.full(n_rows, math.inf)
