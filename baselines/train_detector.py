@@ -266,6 +266,15 @@ def generate(name: str, specs: Sequence[Any], data_dir: Path, workers: int) -> l
     return recordings
 
 
+def generate_split(split: str, strikes: int, pushes: int, free_minutes: float,
+                   data_dir: Path, workers: int) -> list[Recording]:
+    """A split's strikes, soft pushes and contact-free runs (:func:`generate` each, cached
+    as ``<split>_strikes``, ``<split>_pushes``, ``<split>_free``), in that order."""
+    return (generate(f"{split}_strikes", strike_specs(split, strikes), data_dir, workers)
+            + generate(f"{split}_pushes", push_specs(split, pushes), data_dir, workers)
+            + generate(f"{split}_free", free_specs(split, free_minutes), data_dir, workers))
+
+
 # -- labels ---------------------------------------------------------------------------------
 
 
@@ -702,18 +711,10 @@ def main(argv: list[str] | None = None) -> int:
         log(f"testing {out / 'model.pt'} (--test-only)")
     else:
         t0 = time.perf_counter()
-        train_recs = (generate("train_strikes", strike_specs("train", args.strikes), data_dir,
-                               args.workers)
-                      + generate("train_pushes", push_specs("train", args.pushes), data_dir,
-                                 args.workers)
-                      + generate("train_free", free_specs("train", args.free_minutes), data_dir,
-                                 args.workers))
-        val_recs = (generate("val_strikes", strike_specs("val", args.val_strikes), data_dir,
-                             args.workers)
-                    + generate("val_pushes", push_specs("val", args.val_pushes), data_dir,
-                               args.workers)
-                    + generate("val_free", free_specs("val", args.val_free_minutes), data_dir,
-                               args.workers))
+        train_recs = generate_split("train", args.strikes, args.pushes, args.free_minutes,
+                                    data_dir, args.workers)
+        val_recs = generate_split("val", args.val_strikes, args.val_pushes,
+                                  args.val_free_minutes, data_dir, args.workers)
         log(f"data: {len(train_recs)} training and {len(val_recs)} validation episodes "
             f"({time.perf_counter() - t0:.0f} s)")
         train_data = build_dataset(train_recs, args.window)
@@ -754,12 +755,8 @@ def main(argv: list[str] | None = None) -> int:
         log(f"wrote {out / 'model.pt'} ({(out / 'model.pt').stat().st_size / 1024:.0f} KiB)")
     report: dict[str, Any] = {"training": {k: v for k, v in training.items() if k != "history"}}
     if not args.skip_test:
-        test_recs = (generate("test_strikes", strike_specs("test", args.test_strikes), data_dir,
-                              args.workers)
-                     + generate("test_pushes", push_specs("test", args.test_pushes), data_dir,
-                                args.workers)
-                     + generate("test_free", free_specs("test", args.test_free_minutes),
-                                data_dir, args.workers)
+        test_recs = (generate_split("test", args.test_strikes, args.test_pushes,
+                                    args.test_free_minutes, data_dir, args.workers)
                      + generate("test_clamps", clamp_specs(args.clamps), data_dir,
                                 args.workers))
         rows = evaluate(test_recs, detector)
