@@ -15,11 +15,12 @@
 - where a step's time goes: ``phri_envs.bench.step_profile`` (CPU time per component of the
   perf issue's four cases against raw physics; no target, the breakdown behind the ratios);
 - vector envs: ``phri_envs.bench.vector_perf`` (aggregate env steps/s of
-  ``make_vec(id, 8, "vector_entry_point")`` at 1 and 2 batch threads; targets on 2 threads:
-  KR5 >= 4,000, LWR4 oracle >= 2,000);
-- learning: stable-baselines3 PPO ``learn()`` on the KR5 adversary's vector env
-  (``policies.vector_env.ppo_throughput``; target >= 1,500 env steps/s on 2 cores), when
-  the ``rl`` extra is installed.
+  ``make_vec(id, 8, "vector_entry_point")`` in one process at 1 and 2 batch threads, and
+  sharded over 2 worker processes; targets on the 2 workers: KR5 >= 4,000, LWR4 oracle
+  >= 2,000);
+- learning: stable-baselines3 PPO ``learn()`` on the KR5 adversary's vector env, 8 sub-envs
+  over 2 workers (``policies.vector_env.ppo_throughput``; target >= 1,500 env steps/s on 2
+  cores), when the ``rl`` extra is installed.
 
 Every row with a target carries a ``verdict``: "met" or "MISSED" (``phri-bench`` lists the
 misses at the top of ``summary.md``).
@@ -186,18 +187,16 @@ def _profile_rows(n: dict[str, int]) -> tuple[list[dict[str, Any]], str]:
 def _vector_rows(n: dict[str, int]) -> tuple[list[dict[str, Any]], str]:
     from phri_envs.bench.vector_perf import format_table, rows
 
-    raw = rows(steps=n["vector_steps"], num_envs=8, threads=(1, 2))
+    raw = rows(steps=n["vector_steps"], num_envs=8)
     out = []
     for r in raw:
-        target = (f">= {r['target_steps_per_s']:g}" if r["threads"] == 2
-                  and r["target_steps_per_s"] else "")
-        case = f"{r['num_envs']} envs, {r['threads']} thread(s)"
+        target = f">= {r['target_steps_per_s']:g}" if r["target_steps_per_s"] else ""
+        case = f"{r['num_envs']} envs, {r['workers']} worker(s) x {r['threads']} thread(s)"
         out += [_row("vector", r["case"], case, "env_steps_per_s", r["steps_per_s_wall"], "1/s",
                      target),
                 _row("vector", r["case"], case, "cpu_us_per_env_step", r["cpu_us_per_env_step"],
                      "us"),
-                _row("vector", r["case"], case, "speedup_vs_1_thread",
-                     r["speedup_vs_1_thread"], "")]
+                _row("vector", r["case"], case, "speedup", r["speedup"], "")]
     return out, format_table(raw)
 
 
@@ -208,8 +207,8 @@ def _ppo_rows(n: dict[str, int]) -> tuple[list[dict[str, Any]], str]:
 
     r = ppo_throughput("phri_envs/KR5HumanAdversary-v1", n_envs=8, steps=n["ppo_steps"],
                        env_kwargs={"objective": "missed_detection"}, n_steps=128,
-                       num_threads=2)
-    return [_row("learning", "ppo_kr5_adversary", "8 envs, 2 threads", "env_steps_per_s",
+                       num_threads=1, num_workers=2)
+    return [_row("learning", "ppo_kr5_adversary", "8 envs, 2 workers", "env_steps_per_s",
                  r["env_steps_per_s"], "1/s", ">= 1500")], ""
 
 

@@ -10,8 +10,9 @@ Usage (from the repository root)::
 The envs run in a ``SubprocVecEnv`` over the available cores (``--n-envs``, default the
 cores this process may use; ``--vec dummy`` steps them in this process instead, which wins
 when other work keeps the cores busy: the workers of a ``SubprocVecEnv`` step in
-lockstep; ``--vec batch`` makes them the adversary id's vector env, one process whose
-sub-envs' physics runs on ``mujoco.batch`` threads, ``policies.vector_env``), wrapped as
+lockstep; ``--vec batch`` makes them the adversary id's vector env, ``policies.vector_env``:
+the sub-envs' physics on ``mujoco.batch``, sharded over ``--workers`` processes, by default
+one per core), wrapped as
 ``policies.common.make_wrapped_env`` (flattened observation, action rescaled to [-1, 1]).
 A progress bar shows the steps (tqdm/rich).
 
@@ -60,7 +61,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--vec", choices=("subproc", "dummy", "batch"), default="subproc",
                         help="SubprocVecEnv (one process per env), DummyVecEnv (all in "
                              "this process: better on a machine whose cores are busy) or "
-                             "batch (the id's vector env: physics on mujoco.batch threads)")
+                             "batch (the id's vector env: physics on mujoco.batch, "
+                             "sub-envs sharded over --workers processes)")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="--vec batch: worker processes (default: one per core, at most "
+                             "--n-envs)")
     parser.add_argument("--n-steps", type=int, default=512,
                         help="PPO rollout length per env")
     parser.add_argument("--episode-duration-s", type=float, default=10.0)
@@ -183,8 +188,10 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
     if args.vec == "batch":
         from policies.vector_env import make_vec_env
 
-        venv = make_vec_env(env_id, args.n_envs, kwargs, action_repeat=args.action_repeat)
-        vec_name = "PhriVectorEnv"
+        workers = args.workers or min(args.n_envs, len(os.sched_getaffinity(0)))
+        venv = make_vec_env(env_id, args.n_envs, kwargs, action_repeat=args.action_repeat,
+                            num_workers=workers)
+        vec_name = f"PhriVectorEnv ({workers} worker(s))"
     else:
         vec_cls = SubprocVecEnv if args.n_envs > 1 and args.vec == "subproc" else DummyVecEnv
         venv = vec_cls([factory] * args.n_envs)

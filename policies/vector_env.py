@@ -112,40 +112,43 @@ def _adapter_class() -> type:
         def close(self) -> None:
             self.venv.close()
 
-        def _sub_envs(self, indices: Any) -> list[gym.Env]:
-            return [self.venv.envs[i] for i in self._get_indices(indices)]
+        def _apply(self, function: Any, indices: Any) -> list[Any]:
+            """``function(env)`` of the sub-envs of ``indices``, wherever they live (this
+            process, or a ``ShardedVectorEnv``'s workers)."""
+            return list(self.venv.apply(function, list(self._get_indices(indices))))
 
         def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
-            return [env.get_wrapper_attr(attr_name) for env in self._sub_envs(indices)]
+            return self._apply(lambda env: env.get_wrapper_attr(attr_name), indices)
 
         def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
-            for env in self._sub_envs(indices):
-                setattr(env, attr_name, value)
+            self._apply(lambda env: setattr(env, attr_name, value), indices)
 
         def env_method(self, method_name: str, *method_args: Any, indices: Any = None,
                        **method_kwargs: Any) -> list[Any]:
-            return [env.get_wrapper_attr(method_name)(*method_args, **method_kwargs)
-                    for env in self._sub_envs(indices)]
+            return self._apply(
+                lambda env: env.get_wrapper_attr(method_name)(*method_args, **method_kwargs),
+                indices)
 
         def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
             from stable_baselines3.common import env_util
 
-            return [env_util.is_wrapped(env, wrapper_class) for env in self._sub_envs(indices)]
+            return self._apply(lambda env: env_util.is_wrapped(env, wrapper_class), indices)
 
     _ADAPTER = _SB3VecEnv
     return _ADAPTER
 
 
 def ppo_throughput(env_id: str, n_envs: int, steps: int, env_kwargs: dict[str, Any] | None
-                   = None, n_steps: int = 128, num_threads: int = 0, seed: int = 0
-                   ) -> dict[str, float]:
+                   = None, n_steps: int = 128, num_threads: int = 0, seed: int = 0,
+                   num_workers: int = 1) -> dict[str, float]:
     """Time SB3 PPO ``learn()`` on the vector env: env steps per wall-clock second (the
     policy's forward passes, the rollouts and the gradient epochs included)."""
     import torch
     from stable_baselines3 import PPO
 
     torch.set_num_threads(1)
-    venv = make_vec_env(env_id, n_envs, env_kwargs, num_threads=num_threads)
+    venv = make_vec_env(env_id, n_envs, env_kwargs, num_threads=num_threads,
+                        num_workers=num_workers)
     model = PPO("MlpPolicy", venv, n_steps=n_steps, batch_size=min(256, n_steps * n_envs),
                 n_epochs=4, policy_kwargs={"net_arch": [64, 64]}, seed=seed, device="cpu",
                 verbose=0)
