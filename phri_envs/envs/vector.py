@@ -529,6 +529,10 @@ class ShardedVectorEnv(_Assembly, VectorEnv):
                   for j, v in zip(ids, part, strict=True)}
         return tuple(values[i] for i in chosen)
 
+    def render(self) -> tuple[Any, ...]:
+        """Every sub-env's ``render()``, in order (``SyncVectorEnv.render``)."""
+        return self.call("render")
+
     def close_extras(self, **kwargs: Any) -> None:
         """Close every shard and end its worker."""
         self._shutdown()
