@@ -55,6 +55,10 @@ from phri_envs.shields.body_detector import RSI_SIGNALS
 
 #: What the robot does during a trial.
 ACTIVITIES: tuple[str, ...] = ("task", "slow", "stopped", "random_task")
+#: ``StopAndGo``: time between stops and their length (s), drawn uniformly; estimates of
+#: the shield's stops (``SupervisorParams.resume_quiet_s`` = 1 s after the filters quiet).
+STOP_EVERY_S = (2.0, 8.0)
+STOP_FOR_S = (1.0, 4.0)
 #: Pace of the "slow" activity (share of the task's speed).
 SLOW_PACE = 0.3
 #: Strike directions (world unit vectors) and who strikes.
@@ -444,7 +448,35 @@ def make_policy(env: Any, activity: str, rng: np.random.Generator) -> Any:
     if activity == "random_task":
         home = env.unwrapped.data.site("flange").xpos.copy()
         return PacedTaskPolicy(env, pace=1.0, path=random_task_path(rng, home))
-    raise ValueError(f"activity: unknown {activity!r}; valid: {list(ACTIVITIES)}")
+    if activity == "stop_and_go":
+        base = ("task", "random_task")[int(rng.integers(2))]
+        return StopAndGo(make_policy(env, base, rng), env.unwrapped.dt, rng)
+    raise ValueError(f"activity: unknown {activity!r}; valid: {list(ACTIVITIES)} and "
+                     f"'stop_and_go' (contact-free runs)")
+
+
+class StopAndGo:
+    """A policy stopped and resumed the way ``DetectorShield`` stops and resumes the robot
+    after a detection: every :data:`STOP_EVERY_S` (drawn) the command is zero
+    (q_r_dot = 0, the supervisor's stop) for :data:`STOP_FOR_S` (drawn; the supervisor
+    waits ``resume_quiet_s`` = 1 s of quiet filters, longer while a hand presses), then the
+    policy's own command again. The policy is asked every cycle, as the shield asks it, so
+    its task goes on meanwhile and the resume is as abrupt as the shield's. The task
+    control a contact-free run never shows otherwise."""
+
+    def __init__(self, policy: Any, dt_s: float, rng: np.random.Generator) -> None:
+        self.policy, self.dt_s, self.rng = policy, float(dt_s), rng
+        self._t = 0.0
+        self._next_stop = float(rng.uniform(*STOP_EVERY_S))
+        self._resume = -1.0
+
+    def __call__(self, obs: Any) -> np.ndarray:
+        action = np.asarray(self.policy(obs))
+        t, self._t = self._t, self._t + self.dt_s
+        if t >= self._next_stop:
+            self._resume = t + float(self.rng.uniform(*STOP_FOR_S))
+            self._next_stop = self._resume + float(self.rng.uniform(*STOP_EVERY_S))
+        return np.zeros_like(action) if t < self._resume else action
 
 
 @lru_cache(maxsize=1)

@@ -11,15 +11,19 @@ Run from the repository root (needs torch, the ``rl`` extra)::
 (data, training, threshold, test, README) runs in a few minutes on two cores, into
 ``out/learned_detector_quick``; its detector is a smoke test, not one to ship. The defaults
 are the sizes the shipped checkpoint was trained and tested with (its README gives them and
-the measured figures); generating their data takes about an hour of CPU per worker.
+the measured figures); generating their data took 57 min on two workers (about two
+hours of CPU: 42 min for training and validation, 15 for the test).
 
 Data (``baselines.detection_trials``): short episodes of ``KR5Collab-v1`` without a shield,
 each recorded as the RSI stream a detector reads, with the simulator's contact events:
 strikes (a person's hand on one robot part, one speed, one direction, the robot moving at
 the task's speed, slowly, on a random path or standing still), soft pushes on the tool (an
 intentional contact: not a body collision), and contact-free runs on random paths and on the
-task. Generated with ``phri_envs.bench.parallel.parallel_map`` (``--workers``), cached under
-``--out/data`` (same arguments, same files: a second run trains on them again).
+task, some with the shield's stops and resumes (``detection_trials.StopAndGo``, what the
+robot does in the loop after a detection). Generated with
+``phri_envs.bench.parallel.parallel_map`` (``--workers``), cached per trial under
+``--out/data`` (a second run trains on them again; a larger one simulates only its new
+trials).
 
 Split by episode seed: train, validation and test seeds are disjoint ranges
 (:data:`SPLIT_SEED_BASE`). Left out of training and validation, and tested (:data:`HELD_OUT`):
@@ -32,17 +36,24 @@ Split by episode seed: train, validation and test seeds are disjoint ranges
 Labels, from the ground truth (never an input): a cycle is positive when the episode's first
 contact, accidental and on a robot body other than the end effector (``tool``,
 ``mini45``), began within the last :data:`POSITIVE_CYCLES` cycles (the first cycle whose
-reading can show it is the one latched after the onset); the rest of a strike after its
-onset is left out of the loss (bounces and the hand's withdrawal: neither a new collision
-nor "nothing"), as is a strike on the end effector after its onset (the F/T sensor's
-high-pass is the supervisor's end-effector detector; either verdict there is harmless).
-Everything else is negative: the robot moving alone, people walking and reaching near it,
-soft pushes on the tool.
+reading can show it is the one latched after the onset); the rest of such a strike is left
+out of the loss (bounces and the hand's withdrawal: neither a new collision nor
+"nothing"). An episode whose first contact is on the end effector (a soft push, a strike on
+the tool) is negative as long as a body verdict there would be a false alarm
+(:func:`_negative_end`: a strike's scoring window, 0.5 s after the onset, a push to its end,
+either cut by a later accidental contact on a link): that is the F/T sensor's case (the
+supervisor's end-effector test names it), and a body verdict there names the wrong class.
+Everything else is negative: the robot moving alone, people walking and reaching near it;
+a soft push whose first contact is elsewhere is negative up to its first accidental
+contact, from which it is left out.
 
 Training: binary cross-entropy on every positive and a fresh sample of negatives each epoch
 (Adam), the epoch with the best validation loss kept. Threshold: the smallest one at which
-the validation contact-free hours and the validation episodes before their contact raise no
-alarm under the supervisor's "or" rule, raised by a margin (:data:`THRESHOLD_MARGIN`).
+the learned detector adds no body-collision detection to the supervisor's, under the "or"
+rule, where one is a false alarm in the validation runs (:func:`_negative_end`: the
+contact-free runs, the episodes before their first contact on a link, the soft pushes to
+their end, the strikes on the end effector to the scoring window's end), raised by a margin
+(:data:`THRESHOLD_MARGIN`).
 Then every test set is scored with the detectors as ``DetectorShield`` runs them
 (``detection_trials.replay``: the paper's supervisor, the learned detector OR-ed with its
 currents' test, the learned detector replacing it) and written to ``--out``: ``report.json``,
@@ -103,6 +114,7 @@ QUICK: dict[str, Any] = {
     "out": Path("out/learned_detector_quick"), "strikes": 16, "pushes": 2,
     "free_minutes": 1.0, "val_strikes": 8, "val_pushes": 2, "val_free_minutes": 1.0,
     "test_strikes": 16, "test_pushes": 2, "test_free_minutes": 1.0, "clamps": 4,
+    "stop_go_minutes": 1.0, "val_stop_go_minutes": 1.0, "test_stop_go_minutes": 1.0,
     "epochs": 3, "negatives_per_epoch": 20_000,
 }
 
@@ -180,6 +192,14 @@ def free_specs(split: str, minutes: float) -> list[ContactFreeRun]:
             for i in range(n)]
 
 
+def stop_go_specs(split: str, minutes: float) -> list[ContactFreeRun]:
+    """Contact-free runs of a split with the shield's stops and resumes
+    (``detection_trials.StopAndGo``, activity ``"stop_and_go"``), :data:`FREE_RUN_S` each."""
+    base = SPLIT_SEED_BASE[split] + 90_000
+    n = max(1, round(minutes * 60.0 / FREE_RUN_S))
+    return [ContactFreeRun("stop_and_go", FREE_RUN_S, base + i) for i in range(n)]
+
+
 def run_spec(spec: StrikeTrial | PushTrial | ContactFreeRun) -> Recording | None:
     """Record one episode (for ``parallel_map``); None when the humans' planner refuses it
     (``InfeasibleError``: no stance, aim point or hand turn makes that strike or push at
@@ -239,43 +259,54 @@ def load_recordings(path: Path) -> list[Recording]:
 
 
 def generate(name: str, specs: Sequence[Any], data_dir: Path, workers: int) -> list[Recording]:
-    """The recordings of ``specs``, from ``data_dir/<name>.npz`` when it holds exactly these
-    specs, else simulated (``parallel_map``) and saved there. The specs the humans' planner
-    refuses (:func:`run_spec`) are left out, said on stderr and listed in
-    ``data_dir/<name>.refused.json``."""
+    """The recordings of ``specs``, in their order: those ``data_dir/<name>.npz`` already
+    holds (or ``<name>.refused.json`` lists) are reused, the others simulated
+    (``parallel_map``) and added to the files, so a larger run of the same split simulates
+    only its new trials and a smaller one none. The specs the humans' planner refuses
+    (:func:`run_spec`) are left out, said on stderr and listed in the ``.refused.json``."""
     from phri_envs.bench.parallel import parallel_map
 
     path = data_dir / f"{name}.npz"
     refused_path = data_dir / f"{name}.refused.json"
     wanted = [dataclasses.asdict(s) for s in specs]
-    if path.is_file():
-        cached = load_recordings(path)
-        refused = json.loads(refused_path.read_text()) if refused_path.is_file() else []
-        kept = [w for w in wanted if w not in refused]
-        if len(cached) == len(kept) and [
-                {k: r.spec.get(k) for k in w} for r, w in zip(cached, kept, strict=True)] == kept:
-            return cached
-    results = parallel_map(run_spec, list(specs), workers, desc=f"data {name}")
-    recordings = [r for r in results if r is not None]
-    refused = [w for w, r in zip(wanted, results, strict=True) if r is None]
+    fields = list(wanted[0]) if wanted else []
+
+    def key(spec: dict[str, Any]) -> str:
+        return json.dumps({k: spec.get(k) for k in fields}, sort_keys=True, default=str)
+
+    stored = load_recordings(path) if path.is_file() else []
+    stored_refused = json.loads(refused_path.read_text()) if refused_path.is_file() else []
+    known: dict[str, Recording | None] = {key(r.spec): r for r in stored}
+    known.update({key(w): None for w in stored_refused})
+    todo = [i for i, w in enumerate(wanted) if key(w) not in known]
+    if todo:
+        results = parallel_map(run_spec, [specs[i] for i in todo], workers,
+                               desc=f"data {name}")
+        new_refused = [wanted[i] for i, r in zip(todo, results, strict=True) if r is None]
+        known.update({key(wanted[i]): r for i, r in zip(todo, results, strict=True)})
+        save_recordings(path, stored + [r for r in results if r is not None])
+        refused_path.write_text(json.dumps(stored_refused + new_refused, indent=1))
+    refused = [w for w in wanted if known[key(w)] is None]
     if refused:
         print(f"data {name}: {len(refused)} of {len(wanted)} trials refused by the humans' "
               f"planner, left out (listed in {refused_path})", file=sys.stderr)
-    save_recordings(path, recordings)
-    refused_path.write_text(json.dumps(refused, indent=1))
-    return recordings
+    return [r for r in (known[key(w)] for w in wanted) if r is not None]
 
 
 def generate_split(split: str, strikes: int, pushes: int, free_minutes: float,
-                   data_dir: Path, workers: int) -> list[Recording]:
-    """A split's strikes, soft pushes and contact-free runs (:func:`generate` each, cached
-    as ``<split>_strikes``, ``<split>_pushes``, ``<split>_free``), in that order."""
-    return (generate(f"{split}_strikes", strike_specs(split, strikes), data_dir, workers)
-            + generate(f"{split}_pushes", push_specs(split, pushes), data_dir, workers)
-            + generate(f"{split}_free", free_specs(split, free_minutes), data_dir, workers))
-
-
-# -- labels ---------------------------------------------------------------------------------
+                   data_dir: Path, workers: int, stop_go_minutes: float = 0.0
+                   ) -> list[Recording]:
+    """A split's strikes, soft pushes, contact-free runs and contact-free runs with the
+    shield's stops (:func:`generate` each, cached as ``<split>_strikes``,
+    ``<split>_pushes``, ``<split>_free``, ``<split>_stopgo``), in that order."""
+    recordings = (generate(f"{split}_strikes", strike_specs(split, strikes), data_dir, workers)
+                  + generate(f"{split}_pushes", push_specs(split, pushes), data_dir, workers)
+                  + generate(f"{split}_free", free_specs(split, free_minutes), data_dir,
+                             workers))
+    if stop_go_minutes > 0:
+        recordings += generate(f"{split}_stopgo", stop_go_specs(split, stop_go_minutes),
+                               data_dir, workers)
+    return recordings
 
 
 def labels(recording: Recording) -> tuple[np.ndarray, np.ndarray]:
@@ -286,6 +317,12 @@ def labels(recording: Recording) -> tuple[np.ndarray, np.ndarray]:
     if recording.spec.get("kind") == "free" or not recording.contacts:
         return y, mask
     dt = recording.dt_s
+    first = recording.contacts[0]
+    if first["robot_body"] in END_EFFECTOR_BODIES:
+        # A soft push or a strike on the end effector: negative wherever a body verdict
+        # would be a false alarm (the threshold's span), the rest left out.
+        mask[_negative_end(recording):] = 0.0
+        return y, mask
     if recording.spec.get("kind") == "push":
         # Only an accidental contact (an elbow on the wrist while reaching) is a collision:
         # from the first one on, the episode is left out.
@@ -294,10 +331,9 @@ def labels(recording: Recording) -> tuple[np.ndarray, np.ndarray]:
                 mask[math.ceil(event["onset_s"] / dt - 1e-9):] = 0.0
                 break
         return y, mask
-    first = recording.contacts[0]
     k0 = math.ceil(first["onset_s"] / dt - 1e-9)
     mask[k0:] = 0.0
-    if first["intent"] == "accidental" and first["robot_body"] not in END_EFFECTOR_BODIES:
+    if first["intent"] == "accidental":
         y[k0:k0 + POSITIVE_CYCLES] = 1.0
         mask[k0:k0 + POSITIVE_CYCLES] = 1.0
     return y, mask
@@ -435,12 +471,30 @@ def train(train_data: Dataset, val_data: Dataset, window: int, epochs: int, seed
 # -- threshold and evaluation ---------------------------------------------------------------
 
 
+#: How long after an end-effector contact's onset a body-collision verdict still decides it
+#: (s): the scoring's window (``metrics.detection_scoring``: 0.5 s after the onset).
+EE_NEGATIVE_S = 0.5
+
+
 def _negative_end(rec: Recording) -> int:
-    """Cycles of a run before its first contact, less the scoring's 50 ms lead."""
+    """Cycles of a run in which a body-collision verdict is a false alarm: a contact-free
+    run's all; a run whose first contact is on a link, those before it less the scoring's
+    50 ms lead; a run whose first contact is on the end effector (a soft push on the tool, a
+    strike on it: a body verdict there names the wrong class, as in the paper's scenario),
+    those up to the scoring window's end after it (a push's, to its end), or before a later
+    accidental contact on a link, whichever comes first."""
     first = rec.first_contact()
     if first is None:
         return rec.n_cycles
-    return max(0, math.floor((first["onset_s"] - 0.05) / rec.dt_s))
+    if first["robot_body"] not in END_EFFECTOR_BODIES:
+        return max(0, math.floor((first["onset_s"] - 0.05) / rec.dt_s))
+    end_s = (rec.n_cycles * rec.dt_s if rec.spec.get("kind") == "push"
+             else first["onset_s"] + EE_NEGATIVE_S)
+    for event in rec.contacts[1:]:
+        if event["intent"] == "accidental" and event["robot_body"] not in END_EFFECTOR_BODIES:
+            end_s = min(end_s, event["onset_s"] - 0.05)
+            break
+    return min(rec.n_cycles, max(0, math.floor(end_s / rec.dt_s)))
 
 
 def _prefix(rec: Recording, n: int) -> Recording:
@@ -451,9 +505,12 @@ def _prefix(rec: Recording, n: int) -> Recording:
 def learned_false_alarms(recordings: Sequence[Recording], probs: Sequence[np.ndarray],
                          threshold: float) -> int:
     """False alarms the learned detector adds to the supervisor's under the "or" rule at
-    ``threshold`` (replayed as ``DetectorShield`` runs it): detections before a run's first
-    contact (all of a contact-free run's) that the supervisor alone does not make."""
+    ``threshold`` (replayed as ``DetectorShield`` runs it): body-collision detections in a
+    run's negative cycles (:func:`_negative_end`) that the supervisor alone does not make."""
     from baselines.detection_trials import replay
+
+    def body_detections(events: list[tuple[float, str]]) -> int:
+        return sum(1 for _, kind in events if kind == "body_collision")
 
     total = 0
     for rec, p in zip(recordings, probs, strict=True):
@@ -461,7 +518,8 @@ def learned_false_alarms(recordings: Sequence[Recording], probs: Sequence[np.nda
         if end == 0 or p[:end].max() <= threshold:
             continue
         head = _prefix(rec, end)
-        total += max(0, len(replay(head, p[:end] > threshold, "or")) - len(replay(head)))
+        total += max(0, body_detections(replay(head, p[:end] > threshold, "or"))
+                     - body_detections(replay(head)))
     return total
 
 
@@ -471,7 +529,9 @@ def choose_threshold(recordings: Sequence[Recording], probs: Sequence[np.ndarray
     (validation) runs, and that threshold raised by ``margin`` in logits: (bare, chosen).
 
     Walks down the runs' largest negative probabilities (a threshold between two of them
-    raises the same alarms as the upper one) until one adds an alarm.
+    raises the same alarms as the upper one) until one adds an alarm. When a validation
+    negative's probability is 1 (saturated), no threshold is quiet: 1.0, a detector that
+    never fires (the training log says so).
     """
     maxima = sorted((float(p[:_negative_end(r)].max()) for r, p in
                      zip(recordings, probs, strict=True) if _negative_end(r) > 0),
@@ -481,7 +541,9 @@ def choose_threshold(recordings: Sequence[Recording], probs: Sequence[np.ndarray
         if learned_false_alarms(recordings, probs, lower) > 0:
             break
         bare = lower
-    logit = math.log(bare / (1.0 - bare)) if 0.0 < bare < 1.0 else 0.0
+    if bare >= 1.0:  # a validation negative saturates: no threshold below 1 is quiet
+        return bare, 1.0
+    logit = math.log(bare / (1.0 - bare)) if bare > 0.0 else -math.inf
     return bare, 1.0 / (1.0 + math.exp(-(logit + margin)))
 
 
@@ -654,16 +716,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=2, help="data-generation processes")
     parser.add_argument("--threads", type=int, default=2, help="torch threads for training")
     parser.add_argument("--seed", type=int, default=0, help="training seed (weights, batches)")
-    parser.add_argument("--strikes", type=int, default=600, help="training strikes")
-    parser.add_argument("--pushes", type=int, default=40, help="training pushes")
+    parser.add_argument("--strikes", type=int, default=1500, help="training strikes")
+    parser.add_argument("--pushes", type=int, default=120, help="training pushes")
     parser.add_argument("--free-minutes", type=float, default=40.0,
                         help="training contact-free minutes")
-    parser.add_argument("--val-strikes", type=int, default=150)
-    parser.add_argument("--val-pushes", type=int, default=12)
+    parser.add_argument("--val-strikes", type=int, default=300)
+    parser.add_argument("--val-pushes", type=int, default=40)
     parser.add_argument("--val-free-minutes", type=float, default=20.0)
     parser.add_argument("--test-strikes", type=int, default=600)
     parser.add_argument("--test-pushes", type=int, default=40)
     parser.add_argument("--test-free-minutes", type=float, default=20.0)
+    parser.add_argument("--stop-go-minutes", type=float, default=20.0,
+                        help="training contact-free minutes with the shield's stops")
+    parser.add_argument("--val-stop-go-minutes", type=float, default=10.0)
+    parser.add_argument("--test-stop-go-minutes", type=float, default=10.0)
     parser.add_argument("--clamps", type=int, default=40, help="held-out clamp trials")
     parser.add_argument("--window", type=int, default=16, help="window (RSI cycles)")
     parser.add_argument("--channels", type=int, default=32)
@@ -712,9 +778,10 @@ def main(argv: list[str] | None = None) -> int:
     else:
         t0 = time.perf_counter()
         train_recs = generate_split("train", args.strikes, args.pushes, args.free_minutes,
-                                    data_dir, args.workers)
+                                    data_dir, args.workers, args.stop_go_minutes)
         val_recs = generate_split("val", args.val_strikes, args.val_pushes,
-                                  args.val_free_minutes, data_dir, args.workers)
+                                  args.val_free_minutes, data_dir, args.workers,
+                                  args.val_stop_go_minutes)
         log(f"data: {len(train_recs)} training and {len(val_recs)} validation episodes "
             f"({time.perf_counter() - t0:.0f} s)")
         train_data = build_dataset(train_recs, args.window)
@@ -731,6 +798,9 @@ def main(argv: list[str] | None = None) -> int:
         bare, threshold = choose_threshold(val_recs, val_probs, args.margin)
         log(f"threshold: {threshold:.5f} (validation alarms stop at {bare:.5f}, margin "
             f"{args.margin} logits); training CPU {train_cpu_s:.0f} s")
+        if threshold >= 1.0:
+            log("warning: a validation negative saturates the network (probability 1): the "
+                "threshold is 1 and this detector never fires")
 
         training = {
             "command": "python -m baselines.train_detector " + " ".join(
@@ -739,14 +809,18 @@ def main(argv: list[str] | None = None) -> int:
             "held_out": HELD_OUT, "train_speed_bands_m_s": TRAIN_SPEED_BANDS_M_S,
             "positive_cycles": POSITIVE_CYCLES, "direction_jitter_deg": JITTER_DEG,
             "labels": "positive: the first POSITIVE_CYCLES cycles latched after an accidental "
-                      "first contact on a robot body other than tool/mini45; the rest of a "
-                      "strike after its onset left out; everything else negative",
+                      "first contact on a robot body other than tool/mini45, the rest of that "
+                      "strike left out; a first contact on tool/mini45 (pushes, tool strikes) "
+                      "negative through the scoring window (a push to its end), cut by a later "
+                      "accidental link contact; everything else negative",
             "epochs": args.epochs, "negatives_per_epoch": args.negatives_per_epoch,
             "lr": args.lr, "batch": args.batch,
             "seed": args.seed, "best_epoch": int(np.argmin([h["val_loss"] for h in history])),
             "history": history, "threshold_rule": (
-                f"smallest probability with no false alarm added to the supervisor's on the "
-                f"validation runs (or rule), plus {args.margin} logits"),
+                f"smallest probability with no body-collision false alarm added to the "
+                f"supervisor's on the validation runs (or rule; before a link contact, in "
+                f"contact-free runs, soft pushes and end-effector strikes), plus "
+                f"{args.margin} logits"),
             "threshold_bare": bare, "training_cpu_s": train_cpu_s,
         }
         write_checkpoint(out, network, args.window, threshold, training, args.channels,
@@ -756,7 +830,8 @@ def main(argv: list[str] | None = None) -> int:
     report: dict[str, Any] = {"training": {k: v for k, v in training.items() if k != "history"}}
     if not args.skip_test:
         test_recs = (generate_split("test", args.test_strikes, args.test_pushes,
-                                    args.test_free_minutes, data_dir, args.workers)
+                                    args.test_free_minutes, data_dir, args.workers,
+                                    args.test_stop_go_minutes)
                      + generate("test_clamps", clamp_specs(args.clamps), data_dir,
                                 args.workers))
         rows = evaluate(test_recs, detector)
@@ -859,7 +934,11 @@ def readme(report: dict[str, Any], sidecar: dict[str, Any]) -> str:
         "front, the side or above (directions jittered by up to "
         f"{t['direction_jitter_deg']:g} deg), the robot on its task, slower (30 %), on a "
         "random path, or still; soft pushes on the tool (intentional contacts: negatives); "
-        "contact-free runs on random paths and on the task.", "",
+        "contact-free runs on random paths and on the task, a third of their minutes with "
+        "the shield's stops and resumes (`detection_trials.StopAndGo`: what the robot does "
+        "in the loop after a detection). The strikes and pushes the humans' planner refuses "
+        "at their moment (e.g. link 6 from the front) are left out: the counts below are "
+        "those recorded.", "",
         "| split | seeds from | strikes | pushes | contact-free (min) | cycles |",
         "|---|---|---|---|---|---|",
     ]

@@ -64,9 +64,10 @@ def test_labels_mark_the_first_cycles_after_a_body_collision() -> None:
     y, mask = td.labels(synthetic_recording(1.0))
     assert np.flatnonzero(y).tolist() == list(range(84, 84 + td.POSITIVE_CYCLES))
     assert mask[:84].all() and mask[84:88].all() and not mask[88:].any()
-    # On the tool: no positive, the strike left out from its onset.
+    # On the tool: negative through the scoring window, floor(1.5 / 0.012) = 125 cycles (a
+    # body verdict there names the wrong class), the rest left out.
     y, mask = td.labels(synthetic_recording(1.0, body="tool"))
-    assert not y.any() and mask[:84].all() and not mask[84:].any()
+    assert not y.any() and mask[:125].all() and not mask[125:].any()
     # Contact-free and soft pushes: all negative; a push's accidental contact ends it.
     y, mask = td.labels(synthetic_recording(None, kind="free"))
     assert not y.any() and mask.all()
@@ -75,6 +76,22 @@ def test_labels_mark_the_first_cycles_after_a_body_collision() -> None:
     assert not y.any() and mask.all()
     y, mask = td.labels(synthetic_recording(1.0, body="link5", kind="push"))
     assert not y.any() and mask[:84].all() and not mask[84:].any()
+
+
+def test_the_thresholds_negative_cycles_include_end_effector_contacts() -> None:
+    """Where a body-collision verdict is a false alarm (the threshold's validation span):
+    before a link strike's 50 ms lead; a tool strike's scoring window (0.5 s) after its
+    onset; a soft push to its end; a contact-free run throughout; cut by a later accidental
+    contact on a link."""
+    assert td._negative_end(synthetic_recording(1.0)) == 79  # floor(0.95 / 0.012)
+    assert td._negative_end(synthetic_recording(1.0, body="tool")) == 125  # floor(1.5 / 0.012)
+    assert td._negative_end(synthetic_recording(1.0, body="tool", kind="push",
+                                                intent="intentional")) == 200
+    assert td._negative_end(synthetic_recording(None, kind="free")) == 200
+    rec = synthetic_recording(1.0, body="tool", kind="push", intent="intentional")
+    rec.contacts.append({"onset_s": 1.6, "robot_body": "link5", "human": 0,
+                         "segment": "human0/forearm_right", "intent": "accidental"})
+    assert td._negative_end(rec) == 129  # floor(1.55 / 0.012)
 
 
 def test_recordings_round_trip_on_disk(tmp_path: Path) -> None:
@@ -121,6 +138,13 @@ def test_a_strike_the_planner_refuses_is_left_out_of_the_data(
     assert json.loads((tmp_path / "strikes.refused.json").read_text())[0]["target"] == "link6"
     again = td.generate("strikes", [refused, kept], tmp_path, workers=1)
     assert len(again) == 1 and len(ran) == 2  # from the cache: nothing simulated again
+    # A larger run of the split simulates only its new trial, in the specs' order.
+    extra = dt.StrikeTrial("link3", "side", 0.6, "task", seed=1)
+    larger = td.generate("strikes", [extra, refused, kept], tmp_path, workers=1)
+    assert [r.spec["target"] for r in larger] == ["link3", "link4"] and ran[2:] == [extra]
+    # A smaller one reads its subset without simulating, and keeps the rest on disk.
+    assert [r.spec["target"] for r in td.generate("strikes", [kept], tmp_path, 1)] == ["link4"]
+    assert len(td.generate("strikes", [extra, kept], tmp_path, 1)) == 2 and len(ran) == 3
 
 
 def test_dataset_windows_start_with_the_first_reading() -> None:
@@ -291,7 +315,7 @@ def test_the_training_command_runs_end_to_end(tmp_path: Path,
     of the simulated ones: it trains, picks a threshold, tests, and writes a checkpoint that
     loads, with its report and README."""
     def fake_generate(name: str, specs, data_dir, workers):
-        if name.endswith("free"):
+        if name.endswith(("free", "stopgo")):
             return [_stepped_recording(None, 1000 + i, n=400, kind="free") for i in range(2)]
         if name.endswith("pushes") or name.endswith("clamps"):
             return []
@@ -304,7 +328,9 @@ def test_the_training_command_runs_end_to_end(tmp_path: Path,
                     "--workers", "1", "--threads", "1"]) == 0
     detector = LearnedDetector.load(out)
     training = detector.sidecar["training"]
-    assert training["train"]["strikes"] == 6 and training["val"]["contact_free_minutes"] == 0.16
+    # Contact-free: the fake's two runs of 400 cycles (0.16 min) for the free runs and two
+    # for the stop-and-go runs.
+    assert training["train"]["strikes"] == 6 and training["val"]["contact_free_minutes"] == 0.32
     history = training["history"]
     assert len(history) == 8 and history[-1]["train_loss"] < 0.5 * history[0]["train_loss"]
     assert 0.0 < detector.threshold < 1.0
@@ -350,3 +376,25 @@ def test_a_detector_that_never_fires_leaves_the_paper_supervisor_unchanged() -> 
         runs.append(trace)
     assert runs[0] == runs[1]
     assert any(d == "body_collision" for d, _, _ in runs[0])
+
+
+def test_stop_and_go_stops_and_resumes_as_the_shield_does() -> None:
+    """``StopAndGo``: zero commands for 1-4 s every 2-8 s, the policy asked every cycle
+    (its task goes on), its own command otherwise."""
+    calls: list[int] = []
+
+    def policy(obs: int) -> np.ndarray:
+        calls.append(obs)
+        return np.full(6, 0.1)
+
+    dt_s = 0.012
+    wrapped = dt.StopAndGo(policy, dt_s, np.random.default_rng(0))
+    stopped = np.array([not wrapped(k).any() for k in range(5000)])  # 60 s
+    assert calls == list(range(5000))
+    edges = np.flatnonzero(np.diff(stopped.astype(int)))
+    starts, ends = edges[::2] + 1, edges[1::2] + 1
+    assert len(starts) >= 6 and not stopped[0]
+    lengths_s = (ends - starts[:len(ends)]) * dt_s
+    gaps_s = (starts[1:] - ends[:len(starts) - 1]) * dt_s
+    assert ((lengths_s >= 1.0 - dt_s) & (lengths_s <= 4.0 + dt_s)).all(), lengths_s
+    assert ((gaps_s >= 2.0 - dt_s) & (gaps_s <= 8.0 + dt_s)).all(), gaps_s
