@@ -934,7 +934,7 @@ def readme(report: dict[str, Any], sidecar: dict[str, Any]) -> str:
         "front, the side or above (directions jittered by up to "
         f"{t['direction_jitter_deg']:g} deg), the robot on its task, slower (30 %), on a "
         "random path, or still; soft pushes on the tool (intentional contacts: negatives); "
-        "contact-free runs on random paths and on the task, a third of their minutes with "
+        "contact-free runs on random paths and on the task, some of them with "
         "the shield's stops and resumes (`detection_trials.StopAndGo`: what the robot does "
         "in the loop after a detection). The strikes and pushes the humans' planner refuses "
         "at their moment (e.g. link 6 from the front) are left out: the counts below are "

@@ -363,20 +363,6 @@ class PhriVectorEnv(_Assembly, SyncVectorEnv):
             world.step_hook = None
         self.physics.close()
 
-    @classmethod
-    def from_id(cls, env_id: str, num_envs: int, *, shield: str | None = None,
-                shield_kwargs: dict[str, Any] | None = None, num_threads: int = 0,
-                autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
-                max_episode_steps: int | None = None,
-                sub_env_wrappers: Sequence[Callable[[gym.Env], gym.Env]] | None = None,
-                **kwargs: Any) -> PhriVectorEnv:
-        """``num_envs`` sub-envs of ``env_id`` made with ``kwargs``, in this process (module
-        docstring)."""
-        _check_count("num_envs", num_envs, 1)
-        make = SubEnvFactory(env_id, kwargs, shield, shield_kwargs, max_episode_steps,
-                             tuple(sub_env_wrappers or ()))
-        return cls([make] * num_envs, num_threads=num_threads, autoreset_mode=autoreset_mode)
-
 
 class ShardedVectorEnv(_Assembly, VectorEnv):
     """N sub-envs in ``num_workers`` processes, each a :class:`PhriVectorEnv` of a
